@@ -1,0 +1,10 @@
+"""Closed-form models of the three sources, each in its own paper's notation.
+
+* :mod:`.hernandez_guzman`: the textbook model (15.9) and its linearisation (15.18);
+* :mod:`.kasahara`: Kasahara and Kato (11), (13)-(16), P1..P5;
+* :mod:`.acosta`: Acosta's normalised Lagrangian (2.6)-(2.16), partial
+  linearisation (2.17)-(2.19) and Hamiltonian (2.21)-(2.26).
+
+Each module converts to and from the package's state
+``x = (theta_arm, theta_pend, dtheta_arm, dtheta_pend)`` with ``theta_pend = 0`` upright.
+"""

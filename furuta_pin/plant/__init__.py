@@ -1,0 +1,1 @@
+"""Plant components composed by the simulator: friction, motor and sensors."""

@@ -1,0 +1,1 @@
+"""Visualisation of furuta_pin (imported as ``furuta_pin.viz``)."""
