@@ -9,13 +9,6 @@ from __future__ import annotations
 import logging
 from pathlib import Path as _Path
 
-# Run from a source checkout (``python -m furuta_pin.sim`` at the repository root),
-# the sibling folders that setuptools maps into the package (controllers/, viz/,
-# urdf/) must resolve too. An installed package has them inside already.
-_root = _Path(__file__).resolve().parent.parent
-if (_root / "pyproject.toml").is_file() and (_root / "controllers" / "__init__.py").is_file():
-    __path__.append(str(_root))  # noqa: F821 - the package's own __path__
-
 from .errors import (
     ControllerError,
     DataError,
@@ -29,6 +22,13 @@ from .model import FurutaModel, load_model
 from .rig import DEFAULT_RIG, PRESETS, Rig, get_rig, preset_names
 
 __version__ = "0.1.0"
+
+# Run from a source checkout (``python -m furuta_pin.sim`` at the repository root),
+# the sibling folders that setuptools maps into the package (controllers/, viz/,
+# urdf/) must resolve too. An installed package has them inside already.
+_root = _Path(__file__).resolve().parent.parent
+if (_root / "pyproject.toml").is_file() and (_root / "controllers" / "__init__.py").is_file():
+    __path__.append(str(_root))  # noqa: F821 - the package's own __path__
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 

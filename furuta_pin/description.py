@@ -1,5 +1,7 @@
-"""The robot description: write a URDF from a :class:`~furuta_pin.rig.Rig`, and
-load and validate any two-joint Furuta URDF through ``yourdfpy``.
+"""The robot description: URDFs written from a Rig, and loaded and validated.
+
+A URDF is written from a :class:`~furuta_pin.rig.Rig`; any two-joint Furuta URDF
+is loaded and validated through ``yourdfpy``.
 
 Generated URDFs follow the convention of :mod:`furuta_pin.rig`: the arm joint
 turns about ``+z``; the pendulum joint frame is yawed by pi so that its ``+x``
@@ -253,9 +255,7 @@ def load_description(
         source = "<string>"
     assert xml is not None
     if pendulum_zero not in ("auto", "upright", "hanging"):
-        raise URDFError(
-            f"pendulum_zero must be 'auto', 'upright' or 'hanging', got {pendulum_zero!r}"
-        )
+        raise URDFError(f"pendulum_zero must be 'auto', 'upright' or 'hanging', got {pendulum_zero!r}")
     try:
         urdf = yourdfpy.URDF.load(
             io.BytesIO(xml.encode("utf-8")),

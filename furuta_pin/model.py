@@ -216,9 +216,7 @@ class FurutaModel:
     def dynamics(self, x: np.ndarray, tau_arm: float) -> np.ndarray:
         """State derivative ``xdot`` of ``x = (q, v)`` under arm torque ``tau_arm``."""
         x = np.asarray(x, float)
-        acc = pin.aba(
-            self.pin_model, self.data, self.to_pin_q(x[:2]), x[2:], np.array([float(tau_arm), 0.0])
-        )
+        acc = pin.aba(self.pin_model, self.data, self.to_pin_q(x[:2]), x[2:], np.array([float(tau_arm), 0.0]))
         return np.concatenate((x[2:], acc))
 
     def aba_derivatives(
@@ -271,10 +269,7 @@ class FurutaModel:
 
         On a level rig this is ``m1 g l1 (cos theta_pend - 1)``, as in (15.8) and (2.5).
         """
-        return (
-            float(pin.computePotentialEnergy(self.pin_model, self.data, self.to_pin_q(q)))
-            - self._zero_pe
-        )
+        return float(pin.computePotentialEnergy(self.pin_model, self.data, self.to_pin_q(q))) - self._zero_pe
 
     def energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """Total energy E = T + V [J]; zero upright at rest, ``-2 m1 g l1`` hanging at rest."""

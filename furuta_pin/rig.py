@@ -99,8 +99,7 @@ class Rig:
             _non_negative(name, getattr(self, name))
         if self.pend_com > self.pend_length:
             raise RigError(
-                f"Rig field 'pend_com' ({self.pend_com}) must not exceed 'pend_length' "
-                f"({self.pend_length})"
+                f"Rig field 'pend_com' ({self.pend_com}) must not exceed 'pend_length' ({self.pend_length})"
             )
         if self.inertia_model not in ("physical", "planar"):
             raise RigError(
@@ -357,6 +356,4 @@ def get_rig(name: str = DEFAULT_RIG) -> Rig:
     try:
         return PRESETS[name]
     except KeyError:
-        raise RigError(
-            f"unknown rig {name!r}; valid names: {', '.join(preset_names())}"
-        ) from None
+        raise RigError(f"unknown rig {name!r}; valid names: {', '.join(preset_names())}") from None

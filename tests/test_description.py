@@ -1,0 +1,194 @@
+"""Tests of the URDF writer and the validating loader."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from furuta_pin import PRESETS, URDFError, load_model
+from furuta_pin.description import load_description, preset_urdf_path, write_urdf
+from furuta_pin.model import FurutaModel, preset_model
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_checked_in_urdf_equals_regenerated(name):
+    """Each preset URDF in urdf/ is byte-identical to the generator's output."""
+    assert preset_urdf_path(name).read_text(encoding="utf-8") == write_urdf(PRESETS[name])
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_preset_file_model_equals_rig_model(name):
+    """The model loaded from the shipped URDF file equals the one built from the rig."""
+    a, b = preset_model(name), FurutaModel.from_rig(PRESETS[name])
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q, v, u = rng.uniform(-4, 4, 2), rng.uniform(-30, 30, 2), rng.uniform(-1, 1, 2)
+        np.testing.assert_array_equal(a.aba(q, v, u), b.aba(q, v, u))
+
+
+def test_package_finds_urdfs_from_any_working_directory(tmp_path):
+    """An installed package loads its preset URDFs with an unrelated working directory."""
+    code = (
+        "from furuta_pin.model import preset_model; import numpy as np;"
+        "m = preset_model('hernandez_guzman'); print(m.mass_matrix(np.zeros(2))[1, 1])"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True
+    )
+    rig = PRESETS["hernandez_guzman"]
+    assert float(out.stdout) == pytest.approx(rig.J1 + rig.pend_mass * rig.pend_com**2, rel=1e-14)
+
+
+def _hand_urdf(
+    *,
+    arm_axis="0 0 1",
+    pend_axis="0 1 0",
+    pend_com_z=-0.1,
+    joint_type="continuous",
+    extra_joint="",
+    pend_inertia='ixx="1e-4" iyy="1e-4" izz="1e-6" ixy="0" ixz="0" iyz="0"',
+    pend_mass="0.03",
+    arm_inertial=True,
+) -> str:
+    arm_inertial_xml = (
+        '<inertial><origin xyz="0.05 0 0"/><mass value="0.1"/>'
+        '<inertia ixx="1e-5" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>'
+        if arm_inertial
+        else ""
+    )
+    return textwrap.dedent(
+        f"""\
+        <robot name="home_build">
+          <link name="world"/>
+          <joint name="motor" type="{joint_type}">
+            <parent link="world"/><child link="rotor_arm"/>
+            <origin xyz="0 0 0.3"/><axis xyz="{arm_axis}"/>
+            <limit lower="-10" upper="10" effort="1" velocity="100"/>
+          </joint>
+          <link name="rotor_arm">{arm_inertial_xml}</link>
+          <joint name="swing" type="{joint_type}">
+            <parent link="rotor_arm"/><child link="rod"/>
+            <origin xyz="0.12 0 0"/><axis xyz="{pend_axis}"/>
+            <limit lower="-10" upper="10" effort="1" velocity="100"/>
+          </joint>
+          <link name="rod">
+            <inertial><origin xyz="0 0 {pend_com_z}"/><mass value="{pend_mass}"/>
+              <inertia {pend_inertia}/></inertial>
+          </link>
+          {extra_joint}
+        </robot>
+        """
+    )
+
+
+def test_hand_written_hanging_urdf_maps_zero_to_upright():
+    """A URDF whose zero is hanging (any names, pendulum axis y) gets offset pi by 'auto'."""
+    desc = load_description(xml=_hand_urdf())
+    assert (desc.arm_joint, desc.pendulum_joint, desc.pendulum_link) == ("motor", "swing", "rod")
+    assert desc.pendulum_offset == pytest.approx(math.pi)
+    model = FurutaModel(desc)
+    m, l, g = 0.03, 0.1, 9.81
+    # Upright (theta_pend = 0) is the energy zero; hanging at rest is -2 m g l.
+    assert model.energy(np.array([0.0, math.pi]), np.zeros(2)) == pytest.approx(-2 * m * g * l, rel=1e-12)
+    # Gravity pushes the pendulum away from upright: g2 = -m g l sin(theta_pend) up to the axis sign.
+    assert abs(model.gravity(np.array([0.0, 0.3]))[1]) == pytest.approx(m * g * l * math.sin(0.3), rel=1e-12)
+    explicit = load_description(xml=_hand_urdf(), pendulum_zero="hanging")
+    assert explicit.pendulum_offset == desc.pendulum_offset
+
+
+def test_revolute_and_continuous_give_same_dynamics():
+    """Revolute joints (nq = 1) and continuous joints (cos/sin) give identical dynamics on angles."""
+    a = FurutaModel(load_description(xml=_hand_urdf(joint_type="revolute")))
+    b = FurutaModel(load_description(xml=_hand_urdf(joint_type="continuous")))
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        q, v, u = rng.uniform(-3, 3, 2), rng.uniform(-30, 30, 2), rng.uniform(-1, 1, 2)
+        np.testing.assert_allclose(a.aba(q, v, u), b.aba(q, v, u), rtol=1e-12, atol=1e-12)
+
+
+def test_urdf_file_path_loads(tmp_path):
+    """A hand-written URDF on disk loads through load_model."""
+    path = tmp_path / "rig.urdf"
+    path.write_text(_hand_urdf(pend_com_z=0.1))
+    model = load_model(path)
+    assert model.description.pendulum_offset == 0.0
+    assert model.potential_energy(np.array([0.0, math.pi])) == pytest.approx(-2 * 0.03 * 9.81 * 0.1)
+
+
+@pytest.mark.parametrize(
+    "kwargs, pattern",
+    [
+        (
+            {
+                "extra_joint": '<joint name="tip" type="continuous"><parent link="rod"/>'
+                '<child link="tip_l"/><axis xyz="1 0 0"/></joint><link name="tip_l"/>'
+            },
+            "exactly two 1-DoF rotary joints.*found 3",
+        ),
+        ({"joint_type": "prismatic"}, "exactly two 1-DoF rotary joints.*prismatic"),
+        ({"arm_inertial": False}, "link 'rotor_arm' has no <inertial>"),
+        ({"pend_mass": "-0.1"}, "link 'rod' <mass value> must be > 0"),
+        (
+            {"pend_inertia": 'ixx="1e-4" iyy="-1e-4" izz="1e-6" ixy="0" ixz="0" iyz="0"'},
+            "link 'rod' <inertia> is not positive",
+        ),
+        (
+            {"pend_inertia": 'ixx="1e-4" iyy="1e-6" izz="1e-6" ixy="0" ixz="0" iyz="0"'},
+            "link 'rod' <inertia> breaks the triangle inequality",
+        ),
+        ({"pend_com_z": "0.0"}, "level with its pivot"),
+    ],
+)
+def test_bad_urdf_raises_one_line_error(tmp_path, kwargs, pattern):
+    """Wrong joints, missing or non-physical inertia raise a one-line URDFError naming file and field."""
+    path = tmp_path / "bad.urdf"
+    path.write_text(_hand_urdf(**kwargs))
+    with pytest.raises(URDFError, match=pattern) as info:
+        load_description(path)
+    message = str(info.value)
+    assert isinstance(info.value, ValueError)
+    assert message.startswith(str(path)) and "\n" not in message
+
+
+def test_single_joint_urdf_rejected():
+    """A URDF with one movable joint is not a Furuta rig."""
+    xml = _hand_urdf().split('<joint name="swing"')[0] + "</robot>"
+    with pytest.raises(URDFError, match="found 1"):
+        load_description(xml=xml)
+
+
+def test_missing_and_malformed_files(tmp_path):
+    """A missing file and malformed XML give clear URDFErrors."""
+    with pytest.raises(URDFError, match="not found"):
+        load_description(tmp_path / "nope.urdf")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot><link")
+    with pytest.raises(URDFError, match="not a readable URDF"):
+        load_description(bad)
+
+
+def test_description_cli_prints_and_rejects(tmp_path, capsys):
+    """The description CLI prints a preset and exits 2 on an unknown rig."""
+    from furuta_pin.description import main
+
+    assert main(["--rig", "kasahara"]) == 0
+    assert capsys.readouterr().out == write_urdf(PRESETS["kasahara"])
+    assert main(["--rig", "nope"]) == 2
+    assert main(["--write-presets", str(tmp_path)]) == 0
+    assert (tmp_path / "acosta.urdf").read_text() == write_urdf(PRESETS["acosta"])
+    assert main(["--write-presets", str(tmp_path / "missing")]) == 2
+
+
+def test_load_model_unknown_name_is_rig_error():
+    """load_model with an unknown preset name (not a file) lists the valid names."""
+    from furuta_pin import RigError
+
+    with pytest.raises(RigError, match="hernandez_guzman"):
+        load_model("not_a_rig")
+    assert Path(preset_urdf_path("acosta")).is_file()
