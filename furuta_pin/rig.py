@@ -280,7 +280,7 @@ def _kasahara() -> Rig:
         encoder_ppr=(1024, 1024),
         quadrature=4,
         sources={
-            "arm_inertia": "Kasahara section 4: I_a = 1.10e-5 about the arm COM, moved to the motor axis with m_a l_a^2",
+            "arm_inertia": "Kasahara section 4: printed I_a = 1.10e-5 about the arm COM (its parts give 2.74e-5, see docs/models.md), moved to the motor axis with m_a l_a^2",
             "arm_length": "Kasahara section 4, L_a = 8.0e-2",
             "arm_mass": "Kasahara section 4, m_a = 4.32e-2",
             "arm_com": "Kasahara section 4, l_a = 3.10e-2",
