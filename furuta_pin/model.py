@@ -144,8 +144,15 @@ class FurutaModel:
     # --------------------------------------------------------------- encoding
     def to_pin_q(self, q: Sequence[float] | np.ndarray) -> np.ndarray:
         """Pinocchio configuration vector of angles ``q = (theta_arm, theta_pend)``."""
+        m0, m1 = self._maps
+        vals = q.tolist() if isinstance(q, np.ndarray) else q
+        if m0.nq == 2 and m1.nq == 2 and m0.idx_q == 0 and m1.idx_q == 2 and len(vals) == 2:
+            # The usual layout (two continuous joints): one array from a tuple, no item writes.
+            a0 = float(vals[0]) + m0.offset
+            a1 = float(vals[1]) + m1.offset
+            return np.array((math.cos(a0), math.sin(a0), math.cos(a1), math.sin(a1)))
         out = self._q.copy()
-        for m, angle in zip(self._maps, q):
+        for m, angle in zip(self._maps, vals):
             a = float(angle) + m.offset
             if m.nq == 2:
                 out[m.idx_q] = math.cos(a)
@@ -169,19 +176,20 @@ class FurutaModel:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """M(q), the 2x2 joint-space inertia matrix [kg m^2] (CRBA)."""
         M = pin.crba(self.pin_model, self.data, self.to_pin_q(q))
-        M = np.array(M)
+        if not M.flags.owndata:  # Pinocchio >= 3 returns a fresh array; copy only a view of data.M
+            M = np.array(M)
         M[1, 0] = M[0, 1]
         return M
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) [kg m^2 / s], the Christoffel factorisation of the velocity terms."""
-        return np.array(
-            pin.computeCoriolisMatrix(self.pin_model, self.data, self.to_pin_q(q), np.asarray(v, float))
-        )
+        C = pin.computeCoriolisMatrix(self.pin_model, self.data, self.to_pin_q(q), np.asarray(v, float))
+        return C if C.flags.owndata else np.array(C)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """g(q) [N m], the generalised gravity torque."""
-        return np.array(pin.computeGeneralizedGravity(self.pin_model, self.data, self.to_pin_q(q)))
+        g = pin.computeGeneralizedGravity(self.pin_model, self.data, self.to_pin_q(q))
+        return g if g.flags.owndata else np.array(g)
 
     def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v + g(q) [N m]."""
@@ -191,33 +199,26 @@ class FurutaModel:
 
     def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Inverse dynamics: the joint torques [N m] that produce acceleration ``a``."""
-        return np.array(
-            pin.rnea(
-                self.pin_model,
-                self.data,
-                self.to_pin_q(q),
-                np.asarray(v, float),
-                np.asarray(a, float),
-            )
+        tau = pin.rnea(
+            self.pin_model, self.data, self.to_pin_q(q), np.asarray(v, float), np.asarray(a, float)
         )
+        return tau if tau.flags.owndata else np.array(tau)
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics: joint accelerations [rad/s^2] under joint torques ``tau``."""
-        return np.array(
-            pin.aba(
-                self.pin_model,
-                self.data,
-                self.to_pin_q(q),
-                np.asarray(v, float),
-                np.asarray(tau, float),
-            )
+        acc = pin.aba(
+            self.pin_model, self.data, self.to_pin_q(q), np.asarray(v, float), np.asarray(tau, float)
         )
+        return acc if acc.flags.owndata else np.array(acc)
 
     def dynamics(self, x: np.ndarray, tau_arm: float) -> np.ndarray:
         """State derivative ``xdot`` of ``x = (q, v)`` under arm torque ``tau_arm``."""
         x = np.asarray(x, float)
-        acc = pin.aba(self.pin_model, self.data, self.to_pin_q(x[:2]), x[2:], np.array([float(tau_arm), 0.0]))
-        return np.concatenate((x[2:], acc))
+        acc = pin.aba(self.pin_model, self.data, self.to_pin_q(x[:2]), x[2:], np.array((float(tau_arm), 0.0)))
+        out = np.empty(4)
+        out[:2] = x[2:]
+        out[2:] = acc
+        return out
 
     def aba_derivatives(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray

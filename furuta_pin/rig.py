@@ -30,9 +30,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from .errors import RigError
+
+if TYPE_CHECKING:
+    from .plant.friction import CoulombViscous, LuGreParams, StribeckStatic
 
 __all__ = ["Rig", "PRESETS", "DEFAULT_RIG", "get_rig", "preset_names"]
 
@@ -76,6 +79,8 @@ class Rig:
     motor_km: float = 0.0  # [N m/A] torque constant (= back-emf constant kb [V s/rad])
     motor_r: float = 0.0  # [Ohm] armature resistance
     motor_l: float = 0.0  # [H] armature inductance
+    arm_friction: LuGreParams | CoulombViscous | StribeckStatic | None = None  # arm joint law
+    pend_damping: float = 0.0  # [N m s/rad] viscous damping of the pendulum bearing (2.27)
     sources: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
@@ -95,7 +100,7 @@ class Rig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and value > 0.0 and not math.isnan(value)):
                 raise RigError(f"Rig field '{name}' must be > 0 (math.inf for none), got {value!r}")
-        for name in ("arm_mass", "arm_com", "motor_km", "motor_r", "motor_l"):
+        for name in ("arm_mass", "arm_com", "motor_km", "motor_r", "motor_l", "pend_damping"):
             _non_negative(name, getattr(self, name))
         if self.pend_com > self.pend_length:
             raise RigError(
@@ -226,6 +231,8 @@ def _hernandez_guzman() -> Rig:
 
 
 def _acosta() -> Rig:
+    from .plant.friction import ACOSTA_CP, acosta_table2_lugre
+
     m, two_l, r = 0.0679, 0.14, 0.235
     l = two_l / 2
     m_arm, j_motor = 0.2869, 0.0012
@@ -245,6 +252,8 @@ def _acosta() -> Rig:
         encoder_ppr=(1024, 2000),
         quadrature=1,
         torque_limit=15.0,
+        arm_friction=acosta_table2_lugre(),
+        pend_damping=ACOSTA_CP,
         sources={
             "arm_inertia": "Acosta Table 1: motor inertia 0.0012 + arm (mass 0.2869, length 0.235) as a rod about its end",
             "arm_length": "Acosta Table 1, length of the arm r",
@@ -258,6 +267,8 @@ def _acosta() -> Rig:
             "encoder_ppr": "Acosta Appendix A: 2000 (pendulum) and 1024 (arm) pulses per revolution",
             "quadrature": "Acosta Appendix A states pulses per revolution, no decoding factor",
             "torque_limit": "Acosta Appendix A: DC motor maximum torque 15 N m",
+            "arm_friction": "Acosta Table 2 LuGre, per-K entries times K = 7.4 N m/V (docs/friction.md)",
+            "pend_damping": "Acosta (2.27), c_p = 2.26e-5",
         },
     )
 

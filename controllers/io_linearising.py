@@ -1,0 +1,103 @@
+"""Input-output linearising stabiliser with the "fictitious" output of Acosta (3.3).
+
+In Acosta's coordinates ``q1`` is the pendulum and ``q2`` the arm; in the
+package's, ``q1 = theta_pend`` and ``q2 = theta_arm`` with the same signs. The output
+
+    y = dq2 + k1 cos(q1) dq1 + k2 sin(q1)                                   (3.3)
+
+has relative degree one. With the pendulum acceleration affine in the arm
+acceleration ``a`` (collocated partial linearisation, (2.17)-(2.18);
+``ddq1 = alpha + beta a``, :mod:`.pfl`),
+
+    dy/dt = a (1 + k1 cos q1 beta) + k1 cos q1 alpha - k1 sin q1 dq1^2 + k2 cos q1 dq1,
+
+and the law ``dy/dt = -ky y`` gives ``a``, then the torque. On ``y = 0`` the zero
+dynamics linearised at the upright are
+``(1 - k1 b) ddq1 = a0 q1 + b k2 dq1`` with Acosta's ``a0 = omega_0^2`` and
+``b = alpha = m r l / J`` (2.6): they are exponentially stable (the output is
+exponentially minimum phase) when ``k1 b > 1`` and ``k2 > 0``. The arm angle is
+not regulated (only its rate through ``y``).
+
+The decoupling factor ``1 + k1 cos q1 beta`` vanishes where ``cos^2 q1 = 1 / (k1 b)``;
+near that angle the law is singular. The implementation keeps its magnitude at
+least ``min_decoupling`` (same sign), and the actuator's saturation does the rest.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from furuta_pin.errors import ControllerError
+from furuta_pin.model import FurutaModel
+
+from .base import Controller
+from .pfl import pendulum_affine
+
+__all__ = ["IOLinearising"]
+
+
+class IOLinearising(Controller):
+    """Input-output linearisation on ``y = dq2 + k1 cos q1 dq1 + k2 sin q1`` (Acosta (3.3)).
+
+    Args:
+        model: the plant model.
+        k1: output gain on the pendulum rate (needs ``k1 b > 1``) [s... dimensionless].
+        k2: output gain on the pendulum angle [1/s], > 0.
+        ky: output convergence rate ``dy/dt = -ky y`` [1/s].
+        min_decoupling: smallest magnitude kept for ``1 + k1 cos q1 beta``.
+    """
+
+    name = "io_linearising"
+
+    def __init__(
+        self, model: FurutaModel, k1: float, k2: float, ky: float = 10.0, min_decoupling: float = 0.05
+    ) -> None:
+        for nm, value in (("k1", k1), ("k2", k2), ("ky", ky), ("min_decoupling", min_decoupling)):
+            if not (math.isfinite(value) and value > 0):
+                raise ControllerError(f"IOLinearising '{nm}' must be a finite number > 0, got {value!r}")
+        self.model = model
+        self.k1, self.k2, self.ky, self.min_decoupling = k1, k2, ky, min_decoupling
+        _, beta0, _, _ = pendulum_affine(model, np.zeros(4))
+        self.b = -beta0  # Acosta's alpha = m r l / J (upright, cos q1 = 1)
+        if self.k1 * self.b <= 1.0:
+            raise ControllerError(
+                f"IOLinearising needs k1 b > 1 for minimum-phase zero dynamics; b = {self.b:.4g}, "
+                f"so k1 > {1.0 / self.b:.4g}, got k1 = {k1!r}"
+            )
+
+    @classmethod
+    def from_model(
+        cls, model: FurutaModel, margin: float = 10.0, k2: float = 5.0, ky: float = 10.0
+    ) -> IOLinearising:
+        """Gains by rule: ``k1 = margin / b`` (so ``k1 b = margin``), ``k2`` and ``ky`` as given.
+
+        The default ``k1 b = 10`` puts the singular angle at ``acos(1 / sqrt(10)) = 1.249`` rad, which
+        bounds the region of attraction (docs/simulation.md).
+        """
+        _, beta0, _, _ = pendulum_affine(model, np.zeros(4))
+        return cls(model, k1=margin / -beta0, k2=k2, ky=ky)
+
+    @property
+    def singular_angle(self) -> float:
+        """The pendulum angle where the decoupling factor vanishes, ``acos(1 / sqrt(k1 b))`` [rad]."""
+        return math.acos(1.0 / math.sqrt(self.k1 * self.b))
+
+    def output(self, x: np.ndarray) -> float:
+        """``y`` of (3.3) [rad/s]."""
+        q1, dq1, dq2 = float(x[1]), float(x[3]), float(x[2])
+        return dq2 + self.k1 * math.cos(q1) * dq1 + self.k2 * math.sin(q1)
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        """Arm torque [N m]."""
+        x = np.asarray(x, dtype=float)
+        q1, dq1 = float(x[1]), float(x[3])
+        alpha, beta, M, h = pendulum_affine(self.model, x)
+        c, s = math.cos(q1), math.sin(q1)
+        dec = 1.0 + self.k1 * c * beta
+        if abs(dec) < self.min_decoupling:
+            dec = math.copysign(self.min_decoupling, dec)
+        drift = self.k1 * c * alpha - self.k1 * s * dq1 * dq1 + self.k2 * c * dq1
+        a = (-self.ky * self.output(x) - drift) / dec
+        return float(M[0, 0] * a + M[0, 1] * (alpha + beta * a) + h[0])

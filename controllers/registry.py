@@ -1,0 +1,161 @@
+"""Controllers by name, for ``python -m furuta_pin.sim --controller NAME`` and ``--list``.
+
+Each entry is a factory ``model -> Controller`` and a one-line description.
+Gains that depend on the rig are computed from the model (its rig's
+parameters, its linearisation), so every name works on every rig; the tuned
+defaults are for the textbook rig (``hernandez_guzman``), see ``docs/simulation.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from furuta_pin.closed_form.hernandez_guzman import Params
+from furuta_pin.errors import ControllerError
+from furuta_pin.model import FurutaModel
+
+from .base import Controller, StateFeedback
+from .io_linearising import IOLinearising
+from .lqr import LQR
+from .smooth import SmoothController
+from .supervisor import Supervisor
+from .swingup_astrom import AstromFurutaSwingUp
+from .swingup_speed_gradient import SpeedGradientSwingUp
+from .swingup_textbook import TextbookGains, TextbookSwingUp
+
+__all__ = [
+    "DEFAULT_CONTROLLER",
+    "DEFAULT_TEXTBOOK_GAINS",
+    "REGISTRY",
+    "TABLE_15_3A",
+    "ControllerEntry",
+    "controller_names",
+    "default_lqr",
+    "make_controller",
+    "table_15_3a",
+]
+
+DEFAULT_CONTROLLER = "textbook"
+
+#: Table 15.3a in the package order (k1, k3, k2, k4) of the textbook's (k1, k2, k3, k4); tau = -K z.
+TABLE_15_3A = np.array([-0.0118, -0.2742, -0.0118, -0.0298])
+
+#: (15.10) gains of the default scenario: K_E = 480, k_w = 1, k_d = 1.5, k_th = 2, output factor 4
+#: (the Fig. 15.8 gains swing up too slowly at Ts = 10 ms; see docs/simulation.md).
+DEFAULT_TEXTBOOK_GAINS = TextbookGains(kE=480.0, kw=1.0, kd=1.5, kth=2.0, output_factor=4.0)
+
+#: Fall back to swing-up when the pendulum is this far from the caught upright [rad].
+DEFAULT_FALLBACK = 0.6
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """A named controller factory."""
+
+    factory: Callable[[FurutaModel], Controller]
+    description: str
+
+
+def _weight_moment(model: FurutaModel) -> float:
+    """``m1 g l1`` [N m], half the potential-energy drop from upright to hanging."""
+    return float(-model.potential_energy(np.array([0.0, math.pi])) / 2.0)
+
+
+def default_lqr(model: FurutaModel) -> LQR:
+    """LQR on the model's linearisation, ``Q = diag(1, 10, 0.1, 0.1)``, ``R = 1 / (m1 g l1)^2``."""
+    return LQR.from_model(model, np.diag([1.0, 10.0, 0.1, 0.1]), 1.0 / _weight_moment(model) ** 2)
+
+
+def table_15_3a(model: FurutaModel) -> Controller:
+    """The textbook's Table 15.3a gains on its own rig; the default LQR on any other rig."""
+    if model.rig is not None and model.rig.name == "hernandez_guzman":
+        return StateFeedback(TABLE_15_3A, name="table_15_3a")
+    return default_lqr(model)
+
+
+def _params(model: FurutaModel) -> Params:
+    if model.rig is None:
+        raise ControllerError("the textbook swing-up (15.10) needs a rig's parameters; this model has none")
+    return Params.from_rig(model.rig)
+
+
+def _textbook(
+    gains: TextbookGains, catch: str, fallback: float | None
+) -> Callable[[FurutaModel], Controller]:
+    def make(model: FurutaModel) -> Controller:
+        sw = TextbookSwingUp(_params(model), gains, model=model)
+        return Supervisor(sw, table_15_3a(model), catch=catch, fallback=fallback, name="textbook")  # type: ignore[arg-type]
+
+    return make
+
+
+def _supervised(swing: Callable[[FurutaModel], Controller], name: str) -> Callable[[FurutaModel], Controller]:
+    def make(model: FurutaModel) -> Controller:
+        return Supervisor(
+            swing(model), default_lqr(model), catch="simulation", fallback=DEFAULT_FALLBACK, name=name
+        )
+
+    return make
+
+
+def _smooth(model: FurutaModel) -> Controller:
+    a0, b = SmoothController.acosta_constants(model)
+    w0 = math.sqrt(a0)
+    # Locally stable at the upright (check_upright); see docs/simulation.md for what it does from hanging.
+    return SmoothController(model, k1=a0 / b, k2=2.0 * w0 / b, k3=0.2 * w0)
+
+
+REGISTRY: dict[str, ControllerEntry] = {
+    "textbook": ControllerEntry(
+        _textbook(DEFAULT_TEXTBOOK_GAINS, "simulation", DEFAULT_FALLBACK),
+        "(15.10) swing-up, K_E=480 k_w=1 k_d=1.5 k_th=2 x4, + Table 15.3a; catch test of Fig. 15.8 (default)",
+    ),
+    "textbook_fig15_8": ControllerEntry(
+        _textbook(TextbookGains.fig_15_8(), "simulation", None),
+        "(15.10) with the Fig. 15.8 gains K_E=1900 k_w=1 k_d=3 k_th=3, + Table 15.3a, latched",
+    ),
+    "textbook_experiment": ControllerEntry(
+        _textbook(TextbookGains.experiment_15_7(), "experiment", None),
+        "(15.10) with the section 15.7 gains K_E=480 k_th=17 x5.8, + Table 15.3a, the C++ catch test",
+    ),
+    "astrom": ControllerEntry(
+        _supervised(lambda m: AstromFurutaSwingUp(m), "astrom"),
+        "Astrom-Furuta energy swing-up on the arm acceleration, + LQR",
+    ),
+    "speed_gradient": ControllerEntry(
+        _supervised(lambda m: SpeedGradientSwingUp.scaled(m), "speed_gradient"),
+        "Acosta-Gordillo speed-gradient swing-up (3.1) on energy and arm momentum, + LQR",
+    ),
+    "smooth": ControllerEntry(
+        _smooth, "Acosta section 3.3: u = k1 sin 2q1 + k2 cos q1 dq1 + k3 dq2, no switch"
+    ),
+    "lqr": ControllerEntry(default_lqr, "LQR stabiliser alone (start near the upright)"),
+    "table_15_3a": ControllerEntry(table_15_3a, "Table 15.3a state feedback alone (start near the upright)"),
+    "io_linearising": ControllerEntry(
+        lambda m: IOLinearising.from_model(m), "Acosta (3.3) input-output linearising stabiliser alone"
+    ),
+}
+
+
+def controller_names() -> list[str]:
+    """The registered names, default first."""
+    return [DEFAULT_CONTROLLER] + [n for n in REGISTRY if n != DEFAULT_CONTROLLER]
+
+
+def make_controller(name: str, model: FurutaModel) -> Controller:
+    """Build the named controller for ``model``.
+
+    Raises:
+        ControllerError: unknown name (the message lists the valid names).
+    """
+    try:
+        entry = REGISTRY[name]
+    except KeyError:
+        raise ControllerError(
+            f"unknown controller {name!r}; valid names: {', '.join(controller_names())}"
+        ) from None
+    return entry.factory(model)

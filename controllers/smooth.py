@@ -1,0 +1,105 @@
+"""The smooth, switch-free controller of Acosta section 3.3.
+
+    u = k1 sin(2 q1) + k2 cos(q1) dq1 + k3 dq2
+
+with Acosta's ``q1`` the pendulum (``theta_pend``, 0 upright) and ``q2`` the arm.
+Acosta reports it (from his ref. [8]) as a single static state feedback that
+swings up and balances without any switch, with an "unsigned definite
+damping-like term" ``k2 cos(q1) dq1``; its almost-global stability is an open
+problem. The paper does not say in which input ``u`` is expressed; this module
+reads it as the new input ``u_bar`` of the partially linearised model (2.18),
+i.e. the arm acceleration [rad/s^2], which is how Acosta designs his other laws,
+and computes the torque by collocated partial linearisation (:mod:`.pfl`).
+``input="torque"`` takes ``u`` as the arm torque [N m] instead.
+
+Linearised at the upright in (2.18) (``ddq1 = a0 q1 - b u_bar``, ``ddq2 = u_bar``),
+the loop on ``(q1, dq1, dq2)`` has the characteristic polynomial
+``s^3 + (b k2 - k3) s^2 + (2 b k1 - a0) s + a0 k3``, so (Routh) it is stable iff
+``k3 > 0``, ``b k2 > k3``, ``2 b k1 > a0`` and ``(b k2 - k3)(2 b k1 - a0) > a0 k3``.
+At the hanging position the same ``k1`` gives the pendulum the stiffness
+``-a0 + 2 b k1 > 0``, i.e. makes the bottom unstable, which is what swings it up.
+:meth:`SmoothController.check_upright` evaluates these conditions.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from furuta_pin.errors import ControllerError
+from furuta_pin.model import FurutaModel
+
+from .base import Controller
+from .pfl import pendulum_affine, torque_for_arm_acceleration
+
+__all__ = ["SmoothController"]
+
+InputKind = Literal["acceleration", "torque"]
+
+
+class SmoothController(Controller):
+    """``u = k1 sin 2q1 + k2 cos q1 dq1 + k3 dq2`` (Acosta section 3.3).
+
+    Args:
+        model: the plant model (for the torque map).
+        k1: gain on ``sin 2 q1``.
+        k2: gain on ``cos q1 dq1``.
+        k3: gain on the arm rate ``dq2``.
+        input: ``"acceleration"`` (u is the arm acceleration of (2.18)) or ``"torque"``.
+    """
+
+    name = "smooth"
+
+    def __init__(
+        self, model: FurutaModel, k1: float, k2: float, k3: float, input: InputKind = "acceleration"
+    ) -> None:
+        for nm, value in (("k1", k1), ("k2", k2), ("k3", k3)):
+            if not math.isfinite(value):
+                raise ControllerError(f"SmoothController '{nm}' must be finite, got {value!r}")
+        if input not in ("acceleration", "torque"):
+            raise ControllerError(
+                f"SmoothController 'input' must be 'acceleration' or 'torque', got {input!r}"
+            )
+        self.model = model
+        self.k1, self.k2, self.k3, self.input = k1, k2, k3, input
+
+    @staticmethod
+    def acosta_constants(model: FurutaModel) -> tuple[float, float]:
+        """``(a0, b)`` of (2.18) at the upright: ``ddq1 = a0 q1 - b u_bar`` linearised."""
+        alpha_dq, beta0 = _upright_affine(model)
+        return alpha_dq, -beta0
+
+    def check_upright(self) -> np.ndarray:
+        """Eigenvalues of the loop linearised at the upright in (2.18), on ``(q1, dq1, dq2)``."""
+        a0, b = self.acosta_constants(self.model)
+        A = np.array(
+            [
+                [0.0, 1.0, 0.0],
+                [a0 - 2.0 * b * self.k1, -b * self.k2, -b * self.k3],
+                [2.0 * self.k1, self.k2, self.k3],
+            ]
+        )
+        return np.linalg.eigvals(A)
+
+    def command(self, x: np.ndarray) -> float:
+        """``u`` in the chosen input."""
+        q1, dq1, dq2 = float(x[1]), float(x[3]), float(x[2])
+        return self.k1 * math.sin(2.0 * q1) + self.k2 * math.cos(q1) * dq1 + self.k3 * dq2
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        """Arm torque [N m]."""
+        x = np.asarray(x, dtype=float)
+        u = self.command(x)
+        if self.input == "torque":
+            return u
+        return torque_for_arm_acceleration(self.model, x, u)
+
+
+def _upright_affine(model: FurutaModel) -> tuple[float, float]:
+    """``(d alpha / d q1, beta)`` at the upright (alpha = a0 q1 to first order)."""
+    eps = 1e-6
+    ap, beta0, _, _ = pendulum_affine(model, np.array([0.0, eps, 0.0, 0.0]))
+    am, _, _, _ = pendulum_affine(model, np.array([0.0, -eps, 0.0, 0.0]))
+    return (ap - am) / (2 * eps), beta0

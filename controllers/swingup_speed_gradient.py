@@ -1,0 +1,99 @@
+"""Acosta-Gordillo speed-gradient swing-up, Acosta (3.1), on energy and arm momentum.
+
+The objective ``Q = (gamma1 E)^2 / 2 + (gamma2 p2)^2 / 2`` combines the total
+energy ``E`` (zero upright at rest, (2.21)) and the arm's conjugate momentum
+``p2 = (M(q) dq)_arm`` (2.20), both invariants of the unforced system. Along the
+plant, ``dE/dt = dtheta_arm tau`` (passivity) and ``dp2/dt = tau`` (2.26, the arm
+angle is cyclic), so
+
+    dQ/dt = tau (gamma1^2 E dtheta_arm + gamma2^2 p2),
+
+and the finite-form speed-pseudogradient law (3.1)
+
+    tau = -sat_{u_max}( k (gamma1^2 E dtheta_arm + gamma2^2 p2) )
+
+makes ``dQ/dt <= 0`` (any saturation keeps the sign). The limit set
+``{E = 0} and {p2 = 0}`` is the homoclinic orbit through the upright.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from furuta_pin.errors import ControllerError
+from furuta_pin.model import FurutaModel
+
+from .base import Controller
+
+__all__ = ["SpeedGradientSwingUp"]
+
+
+class SpeedGradientSwingUp(Controller):
+    """Speed-gradient swing-up on ``Q = (gamma1 E)^2/2 + (gamma2 p2)^2/2``.
+
+    Args:
+        model: the plant model (energy and momentum).
+        k: gain [N m per unit of ``dQ/dt / tau``].
+        gamma1: energy weight [1/J].
+        gamma2: momentum weight [s/(kg m^2)].
+        u_max: torque limit inside the law [N m] (``math.inf`` for none).
+    """
+
+    name = "swingup_speed_gradient"
+
+    def __init__(
+        self,
+        model: FurutaModel,
+        k: float = 1.0,
+        gamma1: float = 1.0,
+        gamma2: float = 1.0,
+        u_max: float = math.inf,
+    ) -> None:
+        for nm, value in (("k", k), ("gamma1", gamma1), ("gamma2", gamma2)):
+            if not (math.isfinite(value) and value > 0):
+                raise ControllerError(
+                    f"SpeedGradientSwingUp '{nm}' must be a finite number > 0, got {value!r}"
+                )
+        if not (u_max > 0):
+            raise ControllerError(f"SpeedGradientSwingUp 'u_max' must be > 0, got {u_max!r}")
+        self.model = model
+        self.k, self.gamma1, self.gamma2, self.u_max = k, gamma1, gamma2, u_max
+
+    @classmethod
+    def scaled(
+        cls, model: FurutaModel, k: float = 2.0, momentum_weight: float = 0.5, u_max: float = math.inf
+    ) -> SpeedGradientSwingUp:
+        """Gains normalised by the rig: ``gamma1 = 1 / (2 m1 g l1)``, ``gamma2 = w / (M_11(0) sqrt(g / l1))``.
+
+        ``k`` is then dimensionless: the torque is of the order of ``k * 2 m1 g l1`` (the pendulum's
+        weight moment) when the arm moves at the pendulum's natural rate ``sqrt(g / l1)``.
+        """
+        e0 = float(-model.potential_energy(np.array([0.0, math.pi])))  # 2 m1 g l1
+        rig = model.rig
+        l1 = rig.pend_com if rig is not None else 0.1
+        g = rig.g if rig is not None else 9.81
+        w0 = math.sqrt(g / l1)
+        m11 = float(model.mass_matrix(np.zeros(2))[0, 0])
+        gamma1 = 1.0 / e0
+        gamma2 = momentum_weight / (m11 * w0)
+        # gamma1^2 E dtheta_arm ~ w0 / e0, so the torque -k (...) is ~ k_user e0 with k = k_user e0^2 / w0.
+        return cls(model, k=k * e0**2 / w0, gamma1=gamma1, gamma2=gamma2, u_max=u_max)
+
+    def objective(self, x: np.ndarray) -> float:
+        """``Q(x)``."""
+        q, v = x[:2], x[2:]
+        E = self.model.energy(q, v)
+        p2 = self.model.arm_momentum(q, v)
+        return 0.5 * (self.gamma1 * E) ** 2 + 0.5 * (self.gamma2 * p2) ** 2
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        """Arm torque [N m]."""
+        x = np.asarray(x, dtype=float)
+        q, v = x[:2], x[2:]
+        E = self.model.energy(q, v)
+        p2 = self.model.arm_momentum(q, v)
+        s = self.gamma1**2 * E * float(x[2]) + self.gamma2**2 * p2
+        u = -self.k * s
+        return max(-self.u_max, min(self.u_max, u))

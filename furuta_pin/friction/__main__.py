@@ -1,0 +1,154 @@
+"""Command line: ``python -m furuta_pin.friction identify LOG.csv --step N ...`` and ``simulate``.
+
+``identify`` runs one step of the LuGre identification (Acosta section 2.3,
+Appendix B) on a user's arm-only log, a CSV with the columns ``t`` [s],
+``theta_arm`` [rad] and ``tau`` [N m] (lines starting with ``#`` are comments).
+``simulate`` writes such a log from the simulated experiments, as an example.
+Bad input prints one ``error: ...`` line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataError
+from ..plant.friction import LuGreParams, acosta_table2_lugre
+from . import experiments as ex
+from . import identify as idf
+
+COLUMNS = ("t", "theta_arm", "tau")
+MIN_ROWS = 10
+
+
+def read_log(path: Path) -> dict[str, np.ndarray]:
+    """Read an arm-only log; raises :class:`DataError` naming the file and the problem."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    rows = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+    if not rows:
+        raise DataError(f"{path}: empty log; expected a header with columns {', '.join(COLUMNS)}")
+    reader = csv.reader(rows)
+    header = [h.strip() for h in next(reader)]
+    missing = [c for c in COLUMNS if c not in header]
+    if missing:
+        raise DataError(f"{path}: missing column(s) {', '.join(missing)}; expected {', '.join(COLUMNS)}")
+    cols: dict[str, list[float]] = {c: [] for c in COLUMNS}
+    for n, row in enumerate(reader, start=2):
+        for c in COLUMNS:
+            try:
+                cols[c].append(float(row[header.index(c)]))
+            except (IndexError, ValueError):
+                raise DataError(f"{path}: row {n}, column '{c}' is not a number") from None
+    out = {c: np.asarray(v) for c, v in cols.items()}
+    for c, a in out.items():
+        if not np.all(np.isfinite(a)):
+            raise DataError(f"{path}: column '{c}' contains NaN or infinite values")
+    if out["t"].size < MIN_ROWS:
+        raise DataError(f"{path}: {out['t'].size} rows; a step needs at least {MIN_ROWS}")
+    return out
+
+
+def write_log(path: Path, columns: dict[str, np.ndarray], meta: dict[str, str]) -> None:
+    """Write an arm-only log with ``# key=value`` metadata lines."""
+    with path.open("w", newline="") as fh:
+        for k, v in meta.items():
+            fh.write(f"# {k}={v}\n")
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        for row in zip(*(columns[c] for c in COLUMNS)):
+            w.writerow([f"{x:.9g}" for x in row])
+
+
+def _identify(args: argparse.Namespace) -> int:
+    log = read_log(Path(args.log))
+    x, u, t = log["theta_arm"], log["tau"], log["t"]
+    if args.step == 1:
+        r = idf.step1(x, u, t, direction=args.direction, v_min=args.v_min, tau_filter=args.tau_filter)
+        print(f"J_a = {r.inertia:.6g} kg m^2\nsigma2 = {r.sigma2:.6g} N m s/rad\ntau_c = {r.tau_c:.6g} N m")
+    elif args.step == 2:
+        tp, tn = idf.step2(u, t, args.t_start)
+        print(f"tau_s+ = {tp:.6g} N m\ntau_s- = {tn:.6g} N m")
+    elif args.step == 3:
+        need = {"--tau-c": args.tau_c, "--tau-s": args.tau_s, "--inertia": args.inertia}
+        _require(need)
+        vs = idf.step3(
+            args.tau_c, args.tau_s, args.inertia, x, u, t, direction=args.direction,
+            tau_filter=args.tau_filter, sigma2=args.sigma2, v_max=args.v_max,
+        )  # fmt: skip
+        print(f"v_s = {vs:.6g} rad/s")
+    else:
+        _require({"--tau-s": args.tau_s, "--inertia": args.inertia, "--zeta": args.zeta})
+        xs, us = idf.presliding_points(x, u, args.tau_s)
+        s0, s1 = idf.step4(xs, us, args.inertia, args.sigma2, args.zeta)
+        print(f"sigma0 = {s0:.6g} N m/rad\nsigma1 = {s1:.6g} N m s/rad")
+    return 0
+
+
+def _require(options: dict[str, float | None]) -> None:
+    missing = [k for k, v in options.items() if v is None]
+    if missing:
+        raise DataError(f"this step needs {', '.join(missing)} (from the earlier steps)")
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    fr: LuGreParams = acosta_table2_lugre()
+    plant = ex.ArmPlant(args.inertia or 0.0065, fr, ppr=args.ppr)
+    ts = fr.tau_s[0]  # type: ignore[index]
+    if args.experiment == "square":
+        log = ex.square_wave_experiment(plant, 4.0, 1.0, args.duration)
+    elif args.experiment == "limit_cycle":
+        log = ex.limit_cycle_experiment(plant, 5.0, 20.0, 0.1, args.duration)
+    elif args.experiment == "sine":
+        log = ex.sine_experiment(plant, 1.1 * ts, 0.1, args.duration)
+    else:
+        log = ex.ramp_experiment(plant, 0.8 * ts, args.duration)
+    write_log(Path(args.out), log.to_columns(), {"experiment": args.experiment, "ppr": str(args.ppr)})
+    print(f"wrote {args.out} ({log.t.size} rows)")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m furuta_pin.friction", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    a = sub.add_parser("identify", help="one step of the LuGre identification on a CSV log")
+    a.add_argument("log", help="CSV with columns t, theta_arm, tau")
+    a.add_argument("--step", type=int, choices=(1, 2, 3, 4), required=True)
+    a.add_argument("--direction", type=int, choices=(1, -1), default=1, help="+1: (+) column, -1: (-)")
+    a.add_argument("--v-min", type=float, default=1.0, help="step 1 speed threshold [rad/s]")
+    a.add_argument("--tau-filter", type=float, default=0.01, help="low-pass time constant [s]")
+    a.add_argument("--t-start", type=float, default=0.0, help="step 2: skip samples before [s]")
+    a.add_argument("--inertia", type=float, help="J_a from step 1 [kg m^2]")
+    a.add_argument("--tau-c", type=float, help="tau_c from step 1 [N m]")
+    a.add_argument("--tau-s", type=float, help="tau_s from step 2 [N m]")
+    a.add_argument("--sigma2", type=float, default=0.0, help="sigma2 from step 1 [N m s/rad]")
+    a.add_argument("--zeta", type=float, help="step 4: damping ratio of (2.37)")
+    a.add_argument("--v-max", type=float, default=math.inf, help="step 3: speed cap [rad/s]")
+    s = sub.add_parser("simulate", help="write a simulated arm-only experiment log")
+    s.add_argument("experiment", choices=("square", "limit_cycle", "sine", "ramp"))
+    s.add_argument("--out", required=True)
+    s.add_argument("--duration", type=float, default=4.0)
+    s.add_argument("--ppr", type=int, default=1024)
+    s.add_argument("--inertia", type=float, default=None)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status (2 on bad input)."""
+    args = _parser().parse_args(argv)
+    try:
+        return _identify(args) if args.command == "identify" else _simulate(args)
+    except (DataError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,304 @@
+"""The four-step LuGre identification of Acosta section 2.3, ported from Appendix B.
+
+Each step takes sampled logs of the decoupled arm (angle ``x`` [rad], control ``u``
+[N m, or volts if the whole identification is done in volts], time ``t`` [s]):
+
+1. :func:`step1` (B.1): least squares of (2.31), ``u = J_a dv/dt + sigma2 v + tau_c sgn(v)``,
+   on a square-wave response, for one direction of motion;
+2. :func:`step2` (B.2): ``tau_s`` as the extreme controls of the limit cycle under a
+   slight PI;
+3. :func:`step3` (B.3): ``v_s`` by least squares of (2.35), ``v^2 = v_s^2 ln(gamma)``,
+   with ``gamma`` from (2.36), on a slow sinusoid;
+4. :func:`step4` (B.4): ``sigma0 = du / dx`` between two presliding points of a slow
+   ramp, and ``sigma1`` from (2.38), ``sigma1 = 2 zeta sqrt(sigma0 J_a) - sigma2``.
+
+Fixes to the printed MATLAB (see docs/friction.md):
+
+* B.3's ``gamma`` line has unbalanced parentheses,
+  ``((Fs-Fc) / (u - J v_dot)) * sign(v) - Fc)``; it is implemented as (2.36),
+  ``gamma = (Fs - Fc) / ((u - J v_dot) sgn(v) - Fc)``;
+* the selection loops compact the arrays in place (``v(k) = v(i)`` with ``k <= i``, and
+  in B.3 ``v(q) = v(i)^2`` turns ``v`` into ``v^2`` while it is still being read); they
+  are boolean masks here, so no index is reused;
+* B.3 differentiates the quantised angle twice without filtering; it uses B.1's
+  first-order filter here (with raw second differences of a 1024-count encoder the
+  acceleration is noise), and optionally includes the viscous term ``sigma2 v`` that
+  (2.33) drops;
+* B.4 asks the user for the two points and for the "microscopic damping" ``zeta``:
+  :func:`presliding_points` picks the points from a ramp log (the first and last encoder
+  transitions with ``|u|`` below a fraction of ``tau_s``), and :func:`damping_ratio`
+  estimates ``zeta`` from the overshoot of a presliding step response.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+from ..errors import DataError
+
+__all__ = [
+    "Step1Result",
+    "damping_ratio",
+    "presliding_points",
+    "step1",
+    "step2",
+    "step3",
+    "step4",
+    "tustin_lowpass",
+]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Step1Result:
+    """Result of step 1 for one direction (Appendix B.1 ``theta = [J sigma2 Fc]``).
+
+    Attributes:
+        inertia: J_a.
+        sigma2: viscous coefficient.
+        tau_c: Coulomb level (magnitude).
+        n_samples: samples used by the least squares.
+    """
+
+    inertia: float  # [kg m^2]
+    sigma2: float  # [N m s/rad]
+    tau_c: float  # [N m]
+    n_samples: int
+
+
+def _arrays(x: np.ndarray, u: np.ndarray, t: np.ndarray, need: int, step: str) -> tuple[np.ndarray, ...]:
+    x, u, t = (np.asarray(a, dtype=float).reshape(-1) for a in (x, u, t))
+    if not (x.shape == u.shape == t.shape):
+        raise DataError(f"{step}: position, control and time must have the same length")
+    if x.size < need:
+        raise DataError(f"{step}: needs at least {need} samples, got {x.size}")
+    for name, a in (("theta_arm", x), ("tau", u), ("t", t)):
+        if not np.all(np.isfinite(a)):
+            raise DataError(f"{step}: column '{name}' contains NaN or infinite values")
+    if np.any(np.diff(t) <= 0.0):
+        raise DataError(f"{step}: column 't' must increase strictly")
+    return x, u, t
+
+
+def tustin_lowpass(signal: np.ndarray, tau: float, T: float) -> np.ndarray:
+    """``1 / (tau s + 1)`` discretised with Tustin at ``T`` (MATLAB ``c2dm(1, [tau 1], T, 'tustin')``)."""
+    a = 2.0 * tau + T
+    num = np.array([T, T]) / a
+    den = np.array([1.0, (T - 2.0 * tau) / a])
+    return lfilter(num, den, signal)
+
+
+def _rates(x: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """``v = diff(x)/T; v(n) = v(n-1)`` and the same for ``v_dot`` (Appendix B.1)."""
+    v = np.empty_like(x)
+    v[:-1] = np.diff(x) / T
+    v[-1] = v[-2]
+    a = np.empty_like(x)
+    a[:-1] = np.diff(v) / T
+    a[-1] = a[-2]
+    return v, a
+
+
+def step1(
+    x: np.ndarray,
+    u: np.ndarray,
+    t: np.ndarray,
+    direction: int = 1,
+    v_min: float = 1.0,
+    tau_filter: float = 0.01,
+) -> Step1Result:
+    """Step 1 (Appendix B.1): J_a, sigma2 and tau_c by least squares of (2.31).
+
+    Args:
+        x: arm angle [rad] of a square-wave experiment.
+        u: control [N m].
+        t: sample times [s].
+        direction: +1 for the (+) column, -1 for the (-) column.
+        v_min: only samples with ``direction * v_filtered > v_min`` are used [rad/s].
+        tau_filter: time constant of the Tustin low-pass on ``u``, ``v``, ``dv/dt`` [s].
+
+    Raises:
+        DataError: bad arrays, or fewer than 10 samples move faster than ``v_min``.
+    """
+    x, u, t = _arrays(x, u, t, 10, "step 1")
+    T = float(np.mean(np.diff(t)))
+    v, v_dot = _rates(x, T)
+    u_f = tustin_lowpass(u, tau_filter, T)
+    v_f = tustin_lowpass(v, tau_filter, T)
+    a_f = tustin_lowpass(v_dot, tau_filter, T)
+    sel = direction * v_f > v_min
+    k = int(np.count_nonzero(sel))
+    if k < 10:
+        raise DataError(
+            f"step 1: only {k} samples move faster than v_min = {v_min:g} rad/s in direction "
+            f"{direction:+d}; the square wave is too slow or too short"
+        )
+    phi = np.column_stack([a_f[sel], v_f[sel], np.sign(v_f[sel])])
+    theta = np.linalg.pinv(phi) @ u_f[sel]
+    logger.debug("step 1 (%+d): theta = %s from %d samples", direction, theta, k)
+    return Step1Result(float(theta[0]), float(theta[1]), float(theta[2]), k)
+
+
+def step2(u: np.ndarray, t: np.ndarray | None = None, t_start: float = 0.0) -> tuple[float, float]:
+    """Step 2 (Appendix B.2): ``Fs = [max(u) min(u)]`` of the PI limit cycle.
+
+    Returns the magnitudes ``(tau_s+, tau_s-)`` (B.2 returns ``min(u)`` with its sign).
+
+    Args:
+        u: control of the limit-cycle experiment [N m].
+        t: sample times [s] (only to skip a transient with ``t_start``).
+        t_start: ignore samples before this time [s].
+
+    Raises:
+        DataError: the log is empty after ``t_start``, contains NaN, or the control never
+            changes sign (no limit cycle).
+    """
+    u = np.asarray(u, dtype=float).reshape(-1)
+    if t is not None:
+        u = u[np.asarray(t, dtype=float).reshape(-1) >= t_start]
+    if u.size < 2:
+        raise DataError("step 2: needs at least 2 samples of the limit cycle")
+    if not np.all(np.isfinite(u)):
+        raise DataError("step 2: column 'tau' contains NaN or infinite values")
+    if not (u.max() > 0.0 > u.min()):
+        raise DataError("step 2: the control never changes sign; the log holds no limit cycle")
+    return float(u.max()), float(-u.min())
+
+
+def step3(
+    tau_c: float,
+    tau_s: float,
+    inertia: float,
+    x: np.ndarray,
+    u: np.ndarray,
+    t: np.ndarray,
+    direction: int = 1,
+    tau_filter: float = 0.01,
+    sigma2: float = 0.0,
+    gamma_max: float = math.inf,
+    v_max: float = math.inf,
+) -> float:
+    """Step 3 (Appendix B.3): the Stribeck velocity from (2.35)-(2.36).
+
+    Args:
+        tau_c: Coulomb level of this direction (magnitude) [N m].
+        tau_s: static level of this direction (magnitude) [N m].
+        inertia: J_a from step 1 [kg m^2].
+        x: arm angle of the slow-sinusoid experiment [rad].
+        u: control [N m].
+        t: sample times [s].
+        direction: +1 (samples with ``u > 0``) or -1 (``u < 0``).
+        tau_filter: low-pass time constant for ``u``, ``v``, ``dv/dt`` [s] (0: raw, as B.3).
+        sigma2: viscous coefficient subtracted from the friction (0: as (2.33)).
+        gamma_max: keep ``1 < gamma < gamma_max`` (``inf``: as B.3).
+        v_max: keep ``|v| < v_max`` [rad/s] (``inf``: as B.3); far above ``v_s``,
+            ``ln(gamma)`` is noise divided by a vanishing exponential.
+
+    Raises:
+        ValueError: ``tau_s <= tau_c`` (the approximation needs ``tau_s > tau_c``).
+        DataError: bad arrays, or fewer than 5 samples with ``gamma > 1``.
+    """
+    if not tau_s > tau_c:
+        raise ValueError(f"step 3 needs tau_s > tau_c, got tau_s = {tau_s:g}, tau_c = {tau_c:g}")
+    x, u, t = _arrays(x, u, t, 10, "step 3")
+    T = float(np.mean(np.diff(t)))
+    v, v_dot = _rates(x, T)
+    if tau_filter > 0.0:
+        u, v, v_dot = (tustin_lowpass(s, tau_filter, T) for s in (u, v, v_dot))
+    sel = direction * u > 0.0
+    sv = np.sign(v[sel])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gamma = (tau_s - tau_c) / ((u[sel] - inertia * v_dot[sel] - sigma2 * v[sel]) * sv - tau_c)
+    keep = (gamma > 1.0) & (gamma < gamma_max) & (sv != 0.0) & (np.abs(v[sel]) < v_max)
+    q = int(np.count_nonzero(keep))
+    if q < 5:
+        raise DataError(f"step 3: only {q} samples have gamma > 1; the sinusoid is too fast or too short")
+    phi = np.log(gamma[keep])
+    v2 = v[sel][keep] ** 2
+    theta = float(phi @ v2 / (phi @ phi))
+    return math.sqrt(max(theta, 0.0))
+
+
+def step4(
+    x: tuple[float, float], u: tuple[float, float], inertia: float, sigma2: float, zeta: float
+) -> tuple[float, float]:
+    """Step 4 (Appendix B.4): ``sigma0 = (u2 - u1) / (x2 - x1)`` and ``sigma1`` from (2.38).
+
+    Args:
+        x: two presliding positions [rad].
+        u: the controls at those positions [N m].
+        inertia: J_a [kg m^2].
+        sigma2: viscous coefficient [N m s/rad].
+        zeta: damping ratio of the linear model (2.37).
+
+    Raises:
+        DataError: the two positions coincide, or the slope is not positive.
+    """
+    dx = float(x[1]) - float(x[0])
+    if dx == 0.0:
+        raise DataError("step 4: the two presliding points have the same position")
+    sigma0 = (float(u[1]) - float(u[0])) / dx
+    if not sigma0 > 0.0:
+        raise DataError(f"step 4: the presliding slope du/dx = {sigma0:g} is not positive")
+    sigma1 = 2.0 * zeta * math.sqrt(sigma0 * inertia) - sigma2
+    return sigma0, sigma1
+
+
+def presliding_points(
+    x: np.ndarray, u: np.ndarray, tau_s: float, fraction: float = 0.5
+) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The two points of step 4 from a rising-ramp log: encoder transitions with ``|u| < fraction tau_s``.
+
+    A transition is where the count changes: the angle then equals the new count
+    exactly, so quantisation does not bias the slope. Returns ``((x1, x2), (u1, u2))``,
+    the first and last such transitions of the rising part of the ramp.
+
+    Raises:
+        DataError: fewer than two transitions in the window (ramp too small or encoder too coarse).
+    """
+    x = np.asarray(x, dtype=float).reshape(-1)
+    u = np.asarray(u, dtype=float).reshape(-1)
+    rising = np.concatenate([[False], np.diff(u) > 0.0])
+    change = np.concatenate([[False], np.diff(x) != 0.0])
+    idx = np.flatnonzero(change & rising & (np.abs(u) < fraction * tau_s))
+    if idx.size < 2:
+        raise DataError(
+            f"step 4: {idx.size} encoder transitions with |u| < {fraction:g} tau_s on the rising ramp; "
+            "need two (ramp too small or encoder too coarse)"
+        )
+    i1, i2 = int(idx[0]), int(idx[-1])
+    # u[i] was applied over the sample in which the count changed: take the mean of both ends.
+    u1 = 0.5 * (u[i1] + u[i1 - 1])
+    u2 = 0.5 * (u[i2] + u[i2 - 1])
+    return (float(x[i1]), float(x[i2])), (u1, u2)
+
+
+def damping_ratio(x: np.ndarray, t: np.ndarray, t_step: float = 0.0) -> float:
+    """Damping ratio of (2.37) from the overshoot of a presliding step response.
+
+    ``zeta = -ln(OS) / sqrt(pi^2 + ln(OS)^2)`` with ``OS = (peak - final) / (final - initial)``;
+    ``final`` is the mean of the last fifth of the log.
+
+    Raises:
+        DataError: the response has no overshoot or does not move.
+    """
+    x = np.asarray(x, dtype=float).reshape(-1)
+    t = np.asarray(t, dtype=float).reshape(-1)
+    x0 = float(x[t < t_step][-1]) if np.any(t < t_step) else float(x[0])
+    tail = x[int(0.8 * x.size) :]
+    final = float(np.mean(tail))
+    move = final - x0
+    if move == 0.0:
+        raise DataError("damping ratio: the step response does not move the encoder")
+    peak = float(np.max(x * np.sign(move)) * np.sign(move))
+    os_ = (peak - final) / move
+    if not os_ > 0.0:
+        raise DataError("damping ratio: the step response has no overshoot (zeta >= 1 or too coarse)")
+    ln = math.log(os_)
+    return -ln / math.sqrt(math.pi**2 + ln * ln)

@@ -1,0 +1,201 @@
+"""A named simulation scenario: rig, controller, start, timing, sensors; run it and summarise.
+
+This is the library behind ``python -m furuta_pin.sim``. The default scenario
+is the textbook rig (``hernandez_guzman``) hanging at rest with a small offset,
+``x0 = (0, pi - 0.1, 0, 0)``, under the default controller (the (15.10)
+swing-up and the Table 15.3a stabiliser through the supervisor), at the rig's
+``Ts = 10 ms``, with the rig's torque limit (``km IM = 0.092 N m``), the rig's
+encoders (1600 and 4000 counts/rev) and backward-difference rates, for 15 s.
+
+"Balanced" means ``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below 0.05 rad
+over the last 2 s of the run.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .controllers.base import Controller
+from .controllers.registry import DEFAULT_CONTROLLER, make_controller
+from .controllers.supervisor import Supervisor
+from .controllers.swingup_textbook import TextbookSwingUp
+from .errors import SimulationError
+from .log import SimLog
+from .model import FurutaModel, load_model
+from .plant.sensors import SensorConfig
+from .rig import DEFAULT_RIG
+from .simulator import SimConfig, Simulator
+
+__all__ = [
+    "BALANCE_TOL",
+    "BALANCE_WINDOW",
+    "DEFAULT_X0",
+    "RunResult",
+    "Scenario",
+    "balanced",
+    "build",
+    "run_scenario",
+]
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_X0: tuple[float, float, float, float] = (0.0, math.pi - 0.1, 0.0, 0.0)
+BALANCE_TOL = 0.05  # [rad]
+BALANCE_WINDOW = 2.0  # [s]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What to simulate.
+
+    Attributes:
+        rig: preset name or URDF path.
+        controller: a name of :mod:`furuta_pin.controllers.registry`.
+        x0: initial state (package order) [rad, rad/s].
+        duration: simulated time [s].
+        ts: control period [s] (``None``: the rig's).
+        saturation: torque limit [N m]; ``"rig"`` for the rig's, ``math.inf`` for none.
+        quantise: model the rig's encoders.
+        noise: angle noise standard deviation [rad].
+        seed: noise seed.
+        velocity: ``"backward"``, ``"filter"`` or ``"exact"``.
+        delay: input delay [samples].
+        substep: largest RK4 step [s].
+    """
+
+    rig: str = DEFAULT_RIG
+    controller: str = DEFAULT_CONTROLLER
+    x0: tuple[float, float, float, float] = DEFAULT_X0  # [rad, rad, rad/s, rad/s]
+    duration: float = 15.0  # [s]
+    ts: float | None = None  # [s]
+    saturation: float | str = "rig"  # [N m]
+    quantise: bool = True
+    noise: float = 0.0  # [rad]
+    seed: int = 0
+    velocity: str = "backward"
+    delay: int = 0  # [samples]
+    substep: float = 1e-3  # [s]
+
+
+@dataclass
+class RunResult:
+    """A finished run and its summary."""
+
+    scenario: Scenario
+    log: SimLog
+    model: FurutaModel
+    controller: Controller
+    config: SimConfig
+    caught: bool
+    t_catch: float | None  # [s]
+    balanced: bool
+    files: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def final_state(self) -> np.ndarray:
+        """The last logged state."""
+        return self.log.x[-1]
+
+    @property
+    def max_abs_torque(self) -> float:
+        """Peak applied torque [N m]."""
+        return float(np.max(np.abs(self.log.tau)))
+
+    def summary(self) -> dict[str, object]:
+        """The JSON summary of ``python -m furuta_pin.sim --json``."""
+        sc = self.scenario
+        return {
+            "rig": self.model.rig.name if self.model.rig is not None else sc.rig,
+            "controller": sc.controller,
+            "duration": float(self.log.t[-1]),
+            "ts": self.config.ts,
+            "saturation": None if math.isinf(self.config.saturation) else self.config.saturation,
+            "quantise": sc.quantise,
+            "noise": sc.noise,
+            "seed": sc.seed,
+            "x0": list(sc.x0),
+            "caught": self.caught,
+            "t_catch": self.t_catch,
+            "balanced": self.balanced,
+            "final_state": [float(v) for v in self.final_state],
+            "max_abs_torque": self.max_abs_torque,
+            "files": dict(self.files),
+        }
+
+
+def balanced(log: SimLog, tol: float = BALANCE_TOL, window: float = BALANCE_WINDOW) -> bool:
+    """``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below ``tol`` over the last ``window`` seconds."""
+    last = log.t >= log.t[-1] - window - 1e-12
+    e = (log.x[last, 1] + math.pi) % (2.0 * math.pi) - math.pi
+    return bool(np.all(np.abs(e) < tol))
+
+
+def build(sc: Scenario) -> tuple[FurutaModel, Controller, SimConfig, SensorConfig]:
+    """Model, controller, timing and sensors of a scenario.
+
+    Raises:
+        RigError, URDFError, ControllerError, SimulationError: bad names or settings.
+    """
+    model = load_model(sc.rig)
+    rig = model.rig
+    ts = sc.ts if sc.ts is not None else (rig.ts if rig is not None else None)
+    if ts is None:
+        raise SimulationError("a URDF rig has no sample period: pass ts (--ts)")
+    if sc.saturation == "rig":
+        sat = rig.torque_limit if rig is not None else math.inf
+    else:
+        sat = float(sc.saturation)
+    config = SimConfig(ts=ts, duration=sc.duration, substep=sc.substep, saturation=sat, delay=sc.delay)
+    counts = rig.counts_per_rev if (sc.quantise and rig is not None) else None
+    sensors = SensorConfig(counts_per_rev=counts, noise_std=sc.noise, velocity=sc.velocity, seed=sc.seed)  # type: ignore[arg-type]
+    controller = make_controller(sc.controller, model)
+    return model, controller, config, sensors
+
+
+def run_scenario(sc: Scenario) -> RunResult:
+    """Build and run a scenario.
+
+    Raises:
+        SimulationError: non-finite torque or state during the run (names the time and state).
+    """
+    model, controller, config, sensors = build(sc)
+    meta = {
+        "rig": model.rig.name if model.rig is not None else sc.rig,
+        "controller": sc.controller,
+        "ts": f"{config.ts:g}",
+        "saturation": f"{config.saturation:g}",
+        "quantise": str(sc.quantise),
+        "seed": str(sc.seed),
+    }
+    log = Simulator(model, controller, config, sensors).run(np.array(sc.x0, dtype=float), meta=meta)
+    t_catch = controller.t_catch if isinstance(controller, Supervisor) else None
+    caught = t_catch is not None
+    return RunResult(sc, log, model, controller, config, caught, t_catch, balanced(log))
+
+
+def swing_gains(controller: Controller) -> object | None:
+    """The (15.10) gains of a supervisor's textbook swing-up, if any (for V in the figure)."""
+    if isinstance(controller, Supervisor) and isinstance(controller.swing_up, TextbookSwingUp):
+        return controller.swing_up.gains
+    return None
+
+
+def write_outputs(result: RunResult, out: Path) -> dict[str, str]:
+    """Write ``sim.csv`` and ``sim.png`` into ``out``; returns and records their paths."""
+    from .closed_form.hernandez_guzman import Params
+    from .figures import plot_run
+    from .log import write_csv
+
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = write_csv(result.log, out / "sim.csv")
+    params = Params.from_rig(result.model.rig) if result.model.rig is not None else None
+    gains = swing_gains(result.controller)
+    title = f"{result.summary()['rig']} / {result.scenario.controller}"
+    png = plot_run(result.log, out / "sim.png", params=params, gains=gains, title=title)  # type: ignore[arg-type]
+    result.files = {"csv": str(csv_path), "figure": str(png)}
+    return result.files

@@ -1,0 +1,177 @@
+"""Reproductions of docs/simulation.md: Fig. 15.8, the section 15.7 experiment, Acosta's RoA, a success map.
+
+Run from the repository root::
+
+    python scripts/reproduce_simulation.py [--quick]
+
+It prints the measured numbers and writes the figures into docs/img/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from furuta_pin.controllers.base import StateFeedback
+from furuta_pin.controllers.io_linearising import IOLinearising
+from furuta_pin.controllers.registry import DEFAULT_TEXTBOOK_GAINS, TABLE_15_3A, default_lqr
+from furuta_pin.controllers.supervisor import Supervisor
+from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp
+
+from furuta_pin import get_rig, load_model
+from furuta_pin.closed_form.hernandez_guzman import Params
+from furuta_pin.figures import plot_run
+from furuta_pin.plant.sensors import SensorConfig
+from furuta_pin.scenario import balanced
+from furuta_pin.simulator import SimConfig, simulate
+from furuta_pin.sweeps import largest_recovered, success_map
+
+IMG = Path("docs/img")
+
+
+def _supervisor(model, gains, catch="simulation", fallback=None):
+    sw = TextbookSwingUp.from_model(model, gains)
+    return Supervisor(sw, StateFeedback(TABLE_15_3A, name="table_15_3a"), catch=catch, fallback=fallback)
+
+
+def fig_15_8(duration: float) -> dict:
+    """Fig. 15.8: planar (15.9) model, continuous-like loop (Ts = 1 ms, exact sensors), no saturation."""
+    model = load_model(get_rig("hernandez_guzman").planar())
+    p = Params.from_rig(model.rig)
+    out = {}
+    for label, gains, sat in (
+        ("printed", TextbookGains.fig_15_8(), math.inf),
+        ("default", DEFAULT_TEXTBOOK_GAINS, model.rig.torque_limit),
+    ):
+        sup = _supervisor(model, gains, fallback=None if label == "printed" else 0.6)
+        cfg = SimConfig(ts=0.001, duration=duration, saturation=sat)
+        log = simulate(model, sup, [0.0, 2.9, 0.0, 0.0], cfg, SensorConfig.exact())
+        i10 = np.searchsorted(log.t, 10.0)
+        out[label] = {
+            "t_catch": sup.t_catch,
+            "balanced": balanced(log),
+            "E_at_10s": float(log.energy[i10]),
+            "max_abs_torque": float(np.max(np.abs(log.tau))),
+        }
+        if label == "printed":  # the figure over the first 60 s, as long as the catch takes otherwise
+            log60 = simulate(
+                model, _supervisor(model, gains), [0.0, 2.9, 0.0, 0.0], SimConfig(ts=0.001, duration=60.0)
+            )
+            plot_run(log60, IMG / "fig15_8_printed.png", p, gains, title="Fig. 15.8 gains, first 60 s")
+        else:
+            plot_run(log, IMG / "fig15_8_default.png", p, gains, title="default gains from theta1(0) = 2.9")
+    return out
+
+
+def experiment_15_7(duration: float) -> dict:
+    """Section 15.7: K_E = 480, k_th = 17, x5.8, Ts = 10 ms, quantisation, saturation, C++ catch test."""
+    model = load_model("hernandez_guzman")
+    rig = model.rig
+    p = Params.from_rig(rig)
+    out = {}
+    for off in (-0.05, 0.05, -0.1, 0.1):
+        sup = _supervisor(model, TextbookGains.experiment_15_7(), catch="experiment")
+        cfg = SimConfig(ts=rig.ts, duration=duration, saturation=rig.torque_limit)
+        log = simulate(
+            model, sup, [0.0, math.pi + off, 0.0, 0.0], cfg, SensorConfig(counts_per_rev=rig.counts_per_rev)
+        )
+        out[f"{off:+.2f}"] = {
+            "t_catch": sup.t_catch,
+            "theta1d_turns": None if sup.theta1d is None else sup.theta1d / (2 * math.pi),
+            "balanced": balanced(log),
+            "saturated_fraction": float(np.mean(np.abs(log.tau_cmd) > rig.torque_limit)),
+        }
+        if off == -0.1:
+            plot_run(
+                log,
+                IMG / "experiment_15_7.png",
+                p,
+                TextbookGains.experiment_15_7(),
+                title="Section 15.7 gains",
+            )
+    return out
+
+
+def default_map(n: int) -> dict:
+    """Success of the default controller over (theta_pend0, dtheta_pend0) near hanging."""
+    model = load_model("hernandez_guzman")
+    rig = model.rig
+    theta = math.pi + np.linspace(-0.5, 0.5, n)
+    rate = np.linspace(-2.0, 2.0, n)
+    cfg = SimConfig(ts=rig.ts, duration=15.0, saturation=rig.torque_limit)
+
+    def factory(m):
+        return _supervisor(m, DEFAULT_TEXTBOOK_GAINS, fallback=0.6)
+
+    res = {}
+    maps = {}
+    for label, sensors, backend in (
+        ("exact", SensorConfig.exact(), "batched"),
+        ("quantised", SensorConfig(counts_per_rev=rig.counts_per_rev), "simulator"),
+    ):
+        sm = success_map(model, factory, theta, rate, cfg, sensors, backend=backend)
+        maps[label] = sm
+        res[label] = sm.fraction
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    for ax, (label, sm) in zip(axes, maps.items()):
+        ax.pcolormesh(
+            sm.theta - math.pi,
+            sm.rate,
+            sm.success.astype(float),
+            cmap="RdYlGn",
+            vmin=0,
+            vmax=1,
+            shading="nearest",
+        )
+        ax.set_title(f"default controller, {label} sensors: {100 * sm.fraction:.0f} % balanced at 15 s")
+        ax.set_xlabel(r"$\theta_{pend}(0) - \pi$ [rad]")
+        ax.set_ylabel(r"$\dot\theta_{pend}(0)$ [rad/s]")
+    fig.savefig(IMG / "success_map.png", dpi=110)
+    plt.close(fig)
+    return res
+
+
+def acosta_roa(tol: float) -> dict:
+    """Acosta Fig. 6: largest theta* recovered from (theta*, 0, 0, 0) under the rig's saturation."""
+    model = load_model("acosta")
+    rig = model.rig
+    cfg = SimConfig(ts=rig.ts, duration=5.0, saturation=rig.torque_limit)
+    sensors = SensorConfig(counts_per_rev=rig.counts_per_rev)
+    out = {}
+    for label, factory in (("lqr", default_lqr), ("io_linearising", lambda m: IOLinearising.from_model(m))):
+        r = largest_recovered(model, factory, cfg, sensors, backend="simulator", tol=tol)
+        out[label] = {"theta_star": r.theta_star, "first_failure": r.first_failure}
+    io = IOLinearising.from_model(model)
+    out["io_linearising"]["singular_angle"] = io.singular_angle
+    out["io_linearising"]["gains"] = {"k1": io.k1, "k2": io.k2, "ky": io.ky, "b": io.b}
+    out["lqr"]["K"] = default_lqr(model).K.tolist()
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run all reproductions and print the numbers as JSON."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="coarser grids, shorter runs")
+    args = ap.parse_args(argv)
+    IMG.mkdir(parents=True, exist_ok=True)
+    results = {
+        "fig_15_8": fig_15_8(60.0 if args.quick else 200.0),
+        "experiment_15_7": experiment_15_7(30.0),
+        "acosta_roa": acosta_roa(0.02 if args.quick else 2e-3),
+        "success_map": default_map(5 if args.quick else 11),
+    }
+    print(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

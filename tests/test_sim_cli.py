@@ -1,0 +1,90 @@
+"""python -m furuta_pin.sim: the default scenario, --json, --list and the bad-input errors."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from furuta_pin.log import read_csv
+from furuta_pin.sim import main
+
+
+def test_default_scenario_catches_and_balances(tmp_path, capsys):
+    """The default run catches before 15 s, balances over the last 2 s, and its files agree with --json."""
+    assert main(["--json", "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["rig"] == "hernandez_guzman" and out["controller"] == "textbook"
+    assert out["caught"] is True and 0 < out["t_catch"] < 15.0 and out["balanced"] is True
+    assert out["duration"] == pytest.approx(15.0)
+    assert out["max_abs_torque"] <= 0.0368 * 2.5 + 1e-12
+    log = read_csv(out["files"]["csv"])
+    np.testing.assert_allclose(log.x[-1], out["final_state"], rtol=1e-8, atol=1e-10)
+    last = log.t >= log.t[-1] - 2.0
+    assert np.all(np.abs((log.x[last, 1] + math.pi) % (2 * math.pi) - math.pi) < 0.05)
+    assert log.first_time_in_mode("balance") == pytest.approx(out["t_catch"])
+    assert (tmp_path / "sim.png").stat().st_size > 10_000
+
+
+def test_human_summary(tmp_path, capsys):
+    """The default output names the catch time, final state, peak torque and the balanced verdict."""
+    assert main(["--duration", "3", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    for word in ("catch: at t =", "final state", "peak torque", "balanced at the end"):
+        assert word in text
+
+
+def test_list(capsys):
+    """--list names every preset rig and every registered controller."""
+    from furuta_pin.controllers.registry import REGISTRY
+
+    from furuta_pin.rig import PRESETS
+
+    assert main(["--list"]) == 0
+    text = capsys.readouterr().out
+    assert all(name in text for name in list(PRESETS) + list(REGISTRY))
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--rig", "nope"], "unknown rig 'nope'; valid names: hernandez_guzman"),
+        (["--controller", "nope"], "unknown controller 'nope'; valid names: textbook"),
+        (["--x0", "1,2,3"], "--x0 must be 4 comma-separated numbers"),
+        (["--x0", "1,2,3,nan"], "--x0 values must be finite"),
+        (["--x0", "1,2,a,4"], "--x0 must be 4 comma-separated numbers"),
+        (["--duration", "0"], "--duration must be a finite number > 0"),
+        (["--duration", "-3"], "--duration must be a finite number > 0"),
+        (["--ts", "0"], "--ts must be a finite number > 0"),
+        (["--ts", "0.0005"], "shorter than the integration substep"),
+        (["--saturation", "-1"], "--saturation must be a torque in N m"),
+        (["--noise", "-0.1"], "--noise must be a finite number >= 0"),
+    ],
+)
+def test_bad_input_exit_2(argv, message, capsys, tmp_path):
+    """Bad input prints one 'error:' line naming the field and exits with status 2."""
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err and err.count("\n") == 1
+
+
+def test_unwritable_out(tmp_path, capsys):
+    """An --out that is a file (not a writable folder) exits 2 naming --out."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["--out", str(blocker / "sub")]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_subprocess_error_has_no_traceback(tmp_path):
+    """Run as a module, an unknown rig exits 2 with one error line and no traceback."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "furuta_pin.sim", "--rig", "nope", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and proc.stderr.startswith("error: unknown rig 'nope'")

@@ -1,0 +1,95 @@
+"""The supervisor's upright target, catch tests and latch (Hernández-Guzmán sections 15.7, 15.10)."""
+
+import math
+
+import numpy as np
+import pytest
+from furuta_pin.controllers.base import Controller, StateFeedback
+from furuta_pin.controllers.supervisor import Supervisor, catch_test, nearest_upright
+
+from furuta_pin.errors import ControllerError
+
+K = np.array([-0.0118, -0.2742, -0.0118, -0.0298])
+
+
+class Probe(Controller):
+    """Returns a constant and records what it saw."""
+
+    name = "probe"
+
+    def __init__(self, value):
+        self.value = value
+        self.seen = None
+
+    def __call__(self, t, x):  # noqa: D102
+        self.seen = np.array(x)
+        return self.value
+
+
+@pytest.mark.parametrize(
+    ("theta", "target"),
+    [
+        (4 * math.pi + 0.1, 4 * math.pi),
+        (4 * math.pi - 0.1, 4 * math.pi),
+        (-6 * math.pi + 3.0, -6 * math.pi),
+        (-6 * math.pi - 3.0, -6 * math.pi),
+        (0.05, 0.0),
+        (2 * math.pi - 0.2, 2 * math.pi),
+        (math.pi - 1e-9, 0.0),
+    ],
+)
+def test_nearest_upright(theta, target):
+    """theta1d is the multiple of 2 pi nearest the unwrapped pendulum angle, after any number of turns."""
+    assert nearest_upright(theta) == pytest.approx(target, abs=1e-12)
+
+
+def test_catch_after_several_turns_feeds_the_stabiliser_the_error():
+    """At theta_pend = 4 pi + 0.01 the supervisor catches at 4 pi and the stabiliser sees 0.01 rad."""
+    sw = Probe(1.0)
+    sup = Supervisor(sw, StateFeedback(K), catch="simulation")
+    x = np.array([0.2, 4 * math.pi + 0.01, 0.0, 0.1])
+    u = sup(1.5, x)
+    assert sup.mode == "balance" and sup.theta1d == pytest.approx(4 * math.pi) and sup.t_catch == 1.5
+    assert u == pytest.approx(-K @ np.array([0.2, 0.01, 0.0, 0.1]), rel=1e-12)
+
+
+def test_swing_up_until_the_test_holds():
+    """Away from the upright the swing-up law acts on the raw state."""
+    sw = Probe(0.7)
+    sup = Supervisor(sw, StateFeedback(K))
+    x = np.array([0.0, 3.0, 0.0, 0.0])
+    assert sup(0.0, x) == 0.7 and sup.mode == "swing_up"
+    np.testing.assert_array_equal(sw.seen, x)
+
+
+@pytest.mark.parametrize(
+    ("name", "e", "de", "expected"),
+    [
+        ("simulation", 0.11, 0.0, True),  # sqrt(3 * 0.0121) = 0.1905 < 0.2
+        ("simulation", 0.12, 0.0, False),  # 0.2078
+        ("simulation", 0.0, 0.63, True),  # sqrt(0.1 * 0.3969) = 0.1992
+        ("simulation", 0.0, 0.64, False),  # 0.2024
+        ("experiment", 0.12, 0.0, True),  # 0.0432 < 0.05
+        ("experiment", 0.13, 0.0, False),  # 0.0507
+        ("experiment", 0.0, 0.22, True),  # 0.0484
+        ("experiment", 0.0, 0.23, False),  # 0.0529
+    ],
+)
+def test_catch_thresholds(name, e, de, expected):
+    """The catch tests are sqrt(3e^2 + 0.1 de^2) < 0.2 (Fig. 15.8) and 3e^2 + de^2 < 0.05 (C++)."""
+    assert catch_test(name, e, de) is expected
+
+
+def test_latch_and_fallback():
+    """Without fallback the balance mode latches; with fallback a fall beyond it returns to swing-up."""
+    for fallback, mode in ((None, "balance"), (0.5, "swing_up")):
+        sup = Supervisor(Probe(0.3), StateFeedback(K), fallback=fallback)
+        sup(0.0, np.array([0.0, 2 * math.pi + 0.01, 0.0, 0.0]))
+        sup(0.01, np.array([0.0, 2 * math.pi + 1.0, 0.0, 3.0]))
+        assert sup.mode == mode
+
+
+def test_bad_catch_name():
+    """An unknown catch test raises ControllerError listing the valid ones."""
+    with pytest.raises(ControllerError, match="simulation, experiment"):
+        Supervisor(Probe(0.0), Probe(0.0), catch="fast")  # type: ignore[arg-type]

@@ -1,0 +1,50 @@
+"""Sweeps: the balanced test and the region-of-attraction bisection contract."""
+
+import math
+
+import numpy as np
+from furuta_pin.controllers.base import StateFeedback
+from furuta_pin.controllers.registry import TABLE_15_3A
+
+from furuta_pin import load_model
+from furuta_pin.simulator import SimConfig
+from furuta_pin.sweeps import is_balanced, largest_recovered, recovers, success_map
+
+
+def test_is_balanced_wraps_multiples_of_two_pi():
+    """A pendulum at 6 pi + 0.01 over the window is balanced; 0.06 rad off is not."""
+    t = np.linspace(0, 3, 31)
+    x = np.zeros((31, 4))
+    x[:, 1] = 6 * math.pi + 0.01
+    assert is_balanced(t, x, window=2.0)
+    x[-1, 1] = 0.06
+    assert not is_balanced(t, x, window=2.0)
+
+
+def _factory(model):
+    return StateFeedback(TABLE_15_3A)
+
+
+def test_largest_recovered_brackets_the_boundary():
+    """The bisection returns a recovered theta* and a failing one within tol of each other."""
+    model = load_model("hernandez_guzman")
+    cfg = SimConfig(ts=0.01, duration=3.0, saturation=0.092)
+    r = largest_recovered(model, _factory, cfg, coarse=0.1, upper=1.0, tol=0.02, n_jobs=1, progress=False)
+    assert r.first_failure is not None and 0 < r.first_failure - r.theta_star <= 0.02 + 1e-12
+    ok = recovers(model, _factory, [r.theta_star, r.first_failure], cfg, n_jobs=1, progress=False)
+    assert ok.tolist() == [True, False]
+
+
+def test_batched_and_simulator_maps_agree():
+    """The batched rollout and the per-state simulator give the same outcomes for state feedback."""
+    model = load_model("hernandez_guzman")
+    cfg = SimConfig(ts=0.01, duration=2.5, saturation=0.092)
+    theta, rate = [0.1, 0.4, 0.8], [-1.0, 0.0]
+    a = success_map(
+        model, _factory, theta, rate, cfg, backend="batched", n_jobs=1, progress=False, window=1.0
+    )
+    b = success_map(
+        model, _factory, theta, rate, cfg, backend="simulator", n_jobs=1, progress=False, window=1.0
+    )
+    np.testing.assert_array_equal(a.success, b.success)
+    assert 0 < a.fraction < 1
