@@ -89,6 +89,9 @@ class FurutaModel:
         if tuple(m.idx_v for m in self._maps) != (0, 1):
             raise URDFError(f"{description.source}: unexpected velocity layout in Pinocchio")
         self.pin_model = model
+        if rig is not None:
+            # The URDF has no gravity; the rig's g (Table 15.1: 9.81) is the model's.
+            model.gravity = pin.Motion(np.array([0.0, 0.0, -rig.g]), np.zeros(3))
         if inertia_model == "planar":
             self._apply_planar()
         self.data = model.createData()
@@ -303,10 +306,9 @@ class FurutaModel:
         Y = pin.computeJointTorqueRegressor(
             self.pin_model, self.data, self.to_pin_q(q), np.asarray(v, float), np.asarray(a, float)
         )
-        cols = []
-        for j in (self.arm_joint_id, self.pend_joint_id):
-            cols.append(np.asarray(Y)[:, 10 * (j - 1) : 10 * j])
-        return np.hstack(cols)
+        if (self.arm_joint_id, self.pend_joint_id) == (1, 2):
+            return Y  # the usual chain: the columns are already (arm, pendulum)
+        return np.hstack([Y[:, 10 * (j - 1) : 10 * j] for j in (self.arm_joint_id, self.pend_joint_id)])
 
     # ------------------------------------------------------------- batched
     def aba_batch(self, X: np.ndarray, tau_arm: np.ndarray | float) -> np.ndarray:

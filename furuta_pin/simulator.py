@@ -105,6 +105,24 @@ class Plant:
         self._qpin = model.to_pin_q(np.zeros(2)).copy()
         self._enc = [(m.idx_q, m.nq, m.offset) for m in model._maps]
         self._tau = np.zeros(2)
+        self._fast: object | None = None
+
+    def fast_stepper(self) -> object | None:
+        """The compiled one-sample stepper of :mod:`furuta_pin.fast`, or ``None``.
+
+        Used only for a bare rigid-body plant (no components) when numba is
+        installed and the lumped closed form is exact for this model (checked
+        against Pinocchio by :class:`furuta_pin.fast.FastDynamics`); the result
+        equals the Python RK4 on ``pin.aba`` to rounding.
+        """
+        if self.components:
+            return None
+        if self._fast is None:
+            from .fast import FastDynamics, has_numba
+
+            fast = FastDynamics(self.model, backend="numba") if has_numba() else None
+            self._fast = fast if fast is not None and fast.exact else False
+        return self._fast or None
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         """Augmented initial state ``(x0, z_1(0), ...)``."""
@@ -292,12 +310,16 @@ class Simulator:
             if k == n:
                 break
             s = self._advance(s, u, h, m, t)
-            if not np.all(np.isfinite(s)):
+            if not np.isfinite(s).all():
                 raise SimulationError(
                     f"the state became non-finite after t = {t:.4f} s (from x = "
                     f"{np.array2string(x, precision=4)}, torque {u:.4g} N m)"
                 )
-        energy = np.array([plant.model.energy(xi[:2], xi[2:]) for xi in x_log])
+        fast = plant.fast_stepper()
+        if fast is not None:
+            energy = fast.energy_batch(x_log)  # type: ignore[attr-defined]
+        else:
+            energy = np.array([plant.model.energy(xi[:2], xi[2:]) for xi in x_log])
         return SimLog(
             t=t_log,
             x=x_log,
@@ -326,6 +348,10 @@ class Simulator:
             if not sol.success:
                 raise SimulationError(f"adaptive integration failed at t = {t:.4f} s: {sol.message}")
             return sol.y[:, -1].copy()
+
+        fast = plant.fast_stepper()
+        if fast is not None:
+            return fast.step(s, u, h, m)  # type: ignore[attr-defined]
 
         def f(y: np.ndarray) -> np.ndarray:
             return plant.derivative(y, u)

@@ -124,3 +124,16 @@ def test_linearise_upright_and_hanging_are_equilibria(model):
         np.testing.assert_allclose(A, fd, rtol=1e-6, atol=1e-6 * np.abs(fd).max())
         fd_b = (model.dynamics(x_eq, h) - model.dynamics(x_eq, -h)) / (2 * h)
         np.testing.assert_allclose(B[:, 0], fd_b, rtol=1e-6, atol=1e-9)
+
+
+def test_rig_gravity_is_the_models():
+    """A rig's g sets the model's gravity: g2 = -m1 g l1 sin p and E(hanging) = -2 m1 g l1."""
+    rig = PRESETS["hernandez_guzman"].replace(g=1.62)
+    model = load_model(rig)
+    p = 0.4
+    assert model.gravity(np.array([0.0, p]))[1] == pytest.approx(
+        -rig.pend_mass * 1.62 * rig.pend_com * math.sin(p), rel=1e-13
+    )
+    assert model.energy(HANGING[:2], np.zeros(2)) == pytest.approx(
+        -2 * rig.pend_mass * 1.62 * rig.pend_com, rel=1e-13
+    )
