@@ -80,15 +80,15 @@ class LQR(StateFeedback):
         return cls(K.reshape(-1), x_ref=np.array(x_eq, dtype=float), Q=Q, R=R)
 
 
-class DLQR(StateFeedback):
-    """Discrete-time LQR on the zero-order-hold model, with the weights applied per sample.
+class _SampledLQR(LQR):
+    """An LQR gain designed for a sample period ``ts`` (the shared part of DLQR and LQRD).
 
     Args:
         K: gain, 4 numbers in the package's state order.
         ts: the sample period the gain was designed for [s].
         x_ref: the equilibrium regulated to (default the upright origin).
-        Q: the per-sample state weight (for the record).
-        R: the per-sample input weight (for the record).
+        Q: the state weight (for the record).
+        R: the input weight (for the record).
         name: a label for logs.
     """
 
@@ -100,12 +100,21 @@ class DLQR(StateFeedback):
         *,
         Q: np.ndarray | None = None,
         R: np.ndarray | float | None = None,
-        name: str = "dlqr",
+        name: str = "sampled_lqr",
     ) -> None:
-        super().__init__(K, x_ref=x_ref, name=name)
+        super().__init__(K, x_ref=x_ref, Q=Q, R=R, name=name)
         self.ts = _positive_ts(ts)
-        self.Q = None if Q is None else np.asarray(Q, dtype=float)
-        self.R = None if R is None else np.asarray(R, dtype=float)
+
+
+class DLQR(_SampledLQR):
+    """Discrete-time LQR on the zero-order-hold model, with the weights applied per sample.
+
+    ``Q`` and ``R`` are the per-sample weights; see :class:`_SampledLQR` for the arguments.
+    """
+
+    def __init__(self, K: np.ndarray, ts: float, x_ref: np.ndarray | None = None, **kwargs: object) -> None:
+        kwargs.setdefault("name", "dlqr")
+        super().__init__(K, ts, x_ref, **kwargs)  # type: ignore[arg-type]
 
     @classmethod
     def from_model(
@@ -123,32 +132,15 @@ class DLQR(StateFeedback):
         return cls(K.reshape(-1), ts, x_ref=np.array(x_eq, dtype=float), Q=Q, R=R)
 
 
-class LQRD(StateFeedback):
+class LQRD(_SampledLQR):
     """Discrete-time LQR for the continuous cost, sampled exactly (MATLAB ``lqrd``).
 
-    Args:
-        K: gain, 4 numbers in the package's state order.
-        ts: the sample period the gain was designed for [s].
-        x_ref: the equilibrium regulated to (default the upright origin).
-        Q: the continuous state weight (for the record).
-        R: the continuous input weight (for the record).
-        name: a label for logs.
+    ``Q`` and ``R`` are the continuous weights; see :class:`_SampledLQR` for the arguments.
     """
 
-    def __init__(
-        self,
-        K: np.ndarray,
-        ts: float,
-        x_ref: np.ndarray | None = None,
-        *,
-        Q: np.ndarray | None = None,
-        R: np.ndarray | float | None = None,
-        name: str = "lqrd",
-    ) -> None:
-        super().__init__(K, x_ref=x_ref, name=name)
-        self.ts = _positive_ts(ts)
-        self.Q = None if Q is None else np.asarray(Q, dtype=float)
-        self.R = None if R is None else np.asarray(R, dtype=float)
+    def __init__(self, K: np.ndarray, ts: float, x_ref: np.ndarray | None = None, **kwargs: object) -> None:
+        kwargs.setdefault("name", "lqrd")
+        super().__init__(K, ts, x_ref, **kwargs)  # type: ignore[arg-type]
 
     @classmethod
     def from_model(

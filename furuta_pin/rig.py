@@ -32,6 +32,7 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
+from .checks import require_number
 from .errors import RigError
 
 if TYPE_CHECKING:
@@ -43,13 +44,11 @@ InertiaModel = Literal["physical", "planar"]
 
 
 def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-        raise RigError(f"Rig field '{name}' must be a finite number > 0, got {value!r}")
+    require_number(f"Rig field '{name}'", value)
 
 
 def _non_negative(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-        raise RigError(f"Rig field '{name}' must be a finite number >= 0, got {value!r}")
+    require_number(f"Rig field '{name}'", value, bound="non_negative")
 
 
 @dataclass(frozen=True)

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..checks import require_number
 from ..errors import RigError
 
 if TYPE_CHECKING:
@@ -75,12 +76,7 @@ logger = logging.getLogger(__name__)
 
 
 def _check(name: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = (
-        isinstance(value, (int, float)) and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-    )
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise RigError(f"Acosta parameter '{name}' must be a finite number {bound}, got {value!r}")
+    require_number(f"Acosta parameter '{name}'", value, bound="non_negative" if allow_zero else "positive")
 
 
 @dataclass(frozen=True)

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import RigError
+from ..checks import require_number
 
 if TYPE_CHECKING:
     from ..rig import Rig
@@ -53,12 +53,9 @@ logger = logging.getLogger(__name__)
 
 
 def _check(name: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = (
-        isinstance(value, (int, float)) and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
+    require_number(
+        f"Hernandez-Guzman parameter '{name}'", value, bound="non_negative" if allow_zero else "positive"
     )
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise RigError(f"Hernandez-Guzman parameter '{name}' must be a finite number {bound}, got {value!r}")
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import RigError
+from ..checks import require_number
 
 if TYPE_CHECKING:
     from ..rig import Rig
@@ -68,12 +68,7 @@ _T = np.diag([1.0, -1.0])
 
 
 def _check(name: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = (
-        isinstance(value, (int, float)) and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)
-    )
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise RigError(f"Kasahara parameter '{name}' must be a finite number {bound}, got {value!r}")
+    require_number(f"Kasahara parameter '{name}'", value, bound="non_negative" if allow_zero else "positive")
 
 
 @dataclass(frozen=True)
