@@ -4,11 +4,18 @@ import math
 
 import numpy as np
 import pytest
-from furuta_pin.controllers.base import Controller
 
 from furuta_pin import load_model
+from furuta_pin.controllers.base import Controller
 from furuta_pin.plant.friction import ArmFriction, CoulombViscous
-from furuta_pin.plant.motor import CurrentLoop, CurrentLoopParams, DCMotorParams, ServoMotor, pwm_quantise
+from furuta_pin.plant.motor import (
+    CurrentLoop,
+    CurrentLoopParams,
+    DCMotorParams,
+    ServoMotor,
+    current_loop_response,
+    pwm_quantise,
+)
 from furuta_pin.simulator import Plant, SimConfig, simulate
 
 
@@ -89,3 +96,31 @@ def test_bad_parameters():
         DCMotorParams(r=-1.0)
     with pytest.raises(ValueError, match="kpi"):
         CurrentLoopParams(kpi=-0.1)
+
+
+@pytest.mark.parametrize("kpi", [0.03, 0.8])
+def test_current_loop_response_matches_time_domain(kpi):
+    """The closed form of the sampled PI loop i/id equals a locked-rotor run of the listing's loop at 40 rad/s."""
+    from furuta_pin.limit_cycles import fundamental_amplitude, phase_lag
+
+    motor = DCMotorParams()
+    params = CurrentLoopParams(kpi=kpi, pwm_levels=0, adc_bits=0)
+    loop = CurrentLoop(params, km=motor.km)
+    w, ts, h = 40.0, params.ts, 1e-3
+    i, v_prev = 0.0, 0.0
+    t = np.arange(0, 3.0, ts)
+    ref, cur = np.empty_like(t), np.empty_like(t)
+    for k, tk in enumerate(t):
+        tau = motor.km * 0.5 * math.sin(w * tk)
+        ref[k], cur[k] = loop.reference(tau), i
+        v = loop(tau, i)
+        i = motor.current_step(i, v_prev, 0.0, h)  # the new voltage acts one substep later
+        for _ in range(int(round(ts / h)) - 1):
+            i = motor.current_step(i, v, 0.0, h)
+        v_prev = v
+    sel = t >= 1.0
+    T = current_loop_response(motor, params, w, delay=h)
+    lag = phase_lag(t[sel], ref[sel], cur[sel], w)
+    gain = fundamental_amplitude(t[sel], cur[sel], w) / fundamental_amplitude(t[sel], ref[sel], w)
+    assert lag == pytest.approx(-math.degrees(np.angle(T)), abs=0.5)
+    assert gain == pytest.approx(abs(T), rel=0.01)

@@ -1,9 +1,11 @@
-"""Command line: ``python -m furuta_pin.friction identify LOG.csv --step N ...`` and ``simulate``.
+"""Command line: ``python -m furuta_pin.friction identify LOG.csv --step N ...``, ``simulate``, ``recover``.
 
 ``identify`` runs one step of the LuGre identification (Acosta section 2.3,
 Appendix B) on a user's arm-only log, a CSV with the columns ``t`` [s],
 ``theta_arm`` [rad] and ``tau`` [N m] (lines starting with ``#`` are comments).
 ``simulate`` writes such a log from the simulated experiments, as an example.
+``recover`` runs all four steps on simulated experiments of an arm with known LuGre
+parameters and prints the recovered-versus-true table of docs/friction.md.
 Bad input prints one ``error: ...`` line and exits with status 2.
 """
 
@@ -21,6 +23,7 @@ from ..errors import DataError
 from ..plant.friction import LuGreParams, acosta_table2_lugre
 from . import experiments as ex
 from . import identify as idf
+from .recovery import PLATEAU_SPEEDS, recover
 
 COLUMNS = ("t", "theta_arm", "tau")
 MIN_ROWS = 10
@@ -77,19 +80,35 @@ def _identify(args: argparse.Namespace) -> int:
         tp, tn = idf.step2(u, t, args.t_start)
         print(f"tau_s+ = {tp:.6g} N m\ntau_s- = {tn:.6g} N m")
     elif args.step == 3:
-        need = {"--tau-c": args.tau_c, "--tau-s": args.tau_s, "--inertia": args.inertia}
-        _require(need)
-        vs = idf.step3(
-            args.tau_c, args.tau_s, args.inertia, x, u, t, direction=args.direction,
-            tau_filter=args.tau_filter, sigma2=args.sigma2, v_max=args.v_max,
-        )  # fmt: skip
+        if args.dwell is not None:
+            _require({"--tau-c": args.tau_c, "--tau-s": args.tau_s})
+            pl = idf.speed_plateaus(x, u, t, args.dwell, args.settle)
+            vs = idf.step3_plateaus(args.tau_c, args.tau_s, args.sigma2, pl, direction=args.direction)
+        else:
+            _require({"--tau-c": args.tau_c, "--tau-s": args.tau_s, "--inertia": args.inertia})
+            vs = idf.step3(
+                args.tau_c, args.tau_s, args.inertia, x, u, t, direction=args.direction,
+                tau_filter=args.tau_filter, sigma2=args.sigma2, v_max=args.v_max,
+            )  # fmt: skip
         print(f"v_s = {vs:.6g} rad/s")
     else:
-        _require({"--tau-s": args.tau_s, "--inertia": args.inertia, "--zeta": args.zeta})
-        xs, us = idf.presliding_points(x, u, args.tau_s)
-        s0, s1 = idf.step4(xs, us, args.inertia, args.sigma2, args.zeta)
-        print(f"sigma0 = {s0:.6g} N m/rad\nsigma1 = {s1:.6g} N m s/rad")
+        _step4(args, x, u)
     return 0
+
+
+def _step4(args: argparse.Namespace, x: np.ndarray, u: np.ndarray) -> None:
+    _require({"--tau-s": args.tau_s, "--inertia": args.inertia})
+    s0 = idf.presliding_stiffness(x, u, args.tau_s)
+    print(f"sigma0 = {s0:.6g} N m/rad")
+    if args.step_log is not None:
+        _require({"--step-torque": args.step_torque, "--tau-c": args.tau_c, "--v-s": args.v_s})
+        step = read_log(Path(args.step_log))
+        partial = LuGreParams(s0, 0.0, args.sigma2, args.tau_c, args.tau_s, args.v_s)
+        s1, zeta = idf.fit_sigma1(step["theta_arm"], step["t"], args.step_torque, args.inertia, partial)
+        print(f"sigma1 = {s1:.6g} N m s/rad (zeta = {zeta:.4g})")
+    elif args.zeta is not None:
+        s1 = idf.sigma1_from_zeta(s0, args.inertia, args.sigma2, args.zeta)
+        print(f"sigma1 = {s1:.6g} N m s/rad (2.38 with zeta = {args.zeta:g})")
 
 
 def _require(options: dict[str, float | None]) -> None:
@@ -108,10 +127,27 @@ def _simulate(args: argparse.Namespace) -> int:
         log = ex.limit_cycle_experiment(plant, 5.0, 20.0, 0.1, args.duration)
     elif args.experiment == "sine":
         log = ex.sine_experiment(plant, 1.1 * ts, 0.1, args.duration)
+    elif args.experiment == "plateaus":
+        speeds = np.array(PLATEAU_SPEEDS) * 0.93
+        log = ex.speed_plateau_experiment(plant, speeds, args.duration / len(speeds))
+    elif args.experiment == "step":
+        log = ex.step_response_experiment(plant, 0.3 * ts, args.duration)
     else:
         log = ex.ramp_experiment(plant, 0.8 * ts, args.duration)
     write_log(Path(args.out), log.to_columns(), {"experiment": args.experiment, "ppr": str(args.ppr)})
     print(f"wrote {args.out} ({log.t.size} rows)")
+    return 0
+
+
+def _recover(args: argparse.Namespace) -> int:
+    r = recover(ppr=args.ppr)
+    print("| parameter | true | recovered | error | band |")
+    print("|---|---|---|---|---|")
+    for row in r.rows:
+        print(
+            f"| {row.name} | {row.true:.5g} | {row.recovered:.5g} | {100 * row.error:+.1f} % | {100 * row.band:.0f} % |"
+        )
+    print(f"zeta of (2.37) behind sigma1: {r.zeta:.4f}")
     return 0
 
 
@@ -129,10 +165,19 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--tau-c", type=float, help="tau_c from step 1 [N m]")
     a.add_argument("--tau-s", type=float, help="tau_s from step 2 [N m]")
     a.add_argument("--sigma2", type=float, default=0.0, help="sigma2 from step 1 [N m s/rad]")
-    a.add_argument("--zeta", type=float, help="step 4: damping ratio of (2.37)")
-    a.add_argument("--v-max", type=float, default=math.inf, help="step 3: speed cap [rad/s]")
+    a.add_argument("--zeta", type=float, help="step 4: damping ratio of (2.37) for sigma1 by (2.38)")
+    a.add_argument("--v-max", type=float, default=math.inf, help="step 3 (sinusoid): speed cap [rad/s]")
+    a.add_argument("--dwell", type=float, help="step 3 on speed plateaus of this length [s]")
+    a.add_argument("--settle", type=float, default=0.5, help="step 3: skip the start of each plateau [s]")
+    a.add_argument("--v-s", type=float, help="v_s from step 3 [rad/s] (step 4 with --step-log)")
+    a.add_argument("--step-log", help="step 4: CSV of a presliding torque step, to fit sigma1")
+    a.add_argument("--step-torque", type=float, help="step 4: the torque of that step [N m]")
+    r = sub.add_parser(
+        "recover", help="identify a simulated arm with known LuGre parameters; print the table"
+    )
+    r.add_argument("--ppr", type=int, default=1024, help="encoder counts per revolution")
     s = sub.add_parser("simulate", help="write a simulated arm-only experiment log")
-    s.add_argument("experiment", choices=("square", "limit_cycle", "sine", "ramp"))
+    s.add_argument("experiment", choices=("square", "limit_cycle", "sine", "plateaus", "ramp", "step"))
     s.add_argument("--out", required=True)
     s.add_argument("--duration", type=float, default=4.0)
     s.add_argument("--ppr", type=int, default=1024)
@@ -144,7 +189,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status (2 on bad input)."""
     args = _parser().parse_args(argv)
     try:
-        return _identify(args) if args.command == "identify" else _simulate(args)
+        if args.command == "identify":
+            return _identify(args)
+        return _recover(args) if args.command == "recover" else _simulate(args)
     except (DataError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

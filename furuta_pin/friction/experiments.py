@@ -32,6 +32,7 @@ __all__ = [
     "ramp_experiment",
     "simulate_arm",
     "sine_experiment",
+    "speed_plateau_experiment",
     "square_wave_experiment",
     "step_response_experiment",
 ]
@@ -176,6 +177,40 @@ def limit_cycle_experiment(plant: ArmPlant, k1: float, k2: float, rate: float, d
 def sine_experiment(plant: ArmPlant, amplitude: float, frequency: float, duration: float) -> ArmLog:
     """Step 3: an open-loop slow sinusoid of torque (Fig. 3 bottom-left)."""
     return simulate_arm(plant, lambda t, _: amplitude * math.sin(2.0 * math.pi * frequency * t), duration)
+
+
+def speed_plateau_experiment(
+    plant: ArmPlant,
+    speeds: tuple[float, ...] | np.ndarray,
+    dwell: float,
+    kp: float = 30.0,
+    kd: float = 1.0,
+    tau_v: float = 0.03,
+) -> ArmLog:
+    """Step 3, quasi-static: the arm tracks a position ramp at each of ``speeds`` for ``dwell`` s.
+
+    ``u = kp (theta_ref - theta) + kd (v_ref - v_hat)`` with ``theta_ref`` moving at the
+    plateau's speed and ``v_hat`` the encoder's backward difference through a first-order
+    filter of time constant ``tau_v``. The velocity feedback makes the slow speeds
+    stable: under an open-loop torque the negative slope of the Stribeck curve (2.29)
+    has no stable speed below ``~2 v_s``, so the arm crosses the Stribeck region in a few
+    milliseconds and (2.32) never holds (why B.3's open-loop sinusoid fails, see
+    docs/friction.md). At a steady plateau ``J dv/dt`` averages to zero and the mean
+    control is the steady friction ``g(v) + sigma2 v`` of (2.33).
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    a = math.exp(-plant.ts / tau_v)
+    st = {"ref": 0.0, "prev": math.nan, "v": 0.0}
+
+    def law(t: float, theta: float) -> float:
+        v_ref = float(speeds[min(int(t // dwell), speeds.size - 1)])
+        st["ref"] += v_ref * plant.ts
+        if math.isfinite(st["prev"]):
+            st["v"] = a * st["v"] + (1.0 - a) * (theta - st["prev"]) / plant.ts
+        st["prev"] = theta
+        return kp * (st["ref"] - theta) + kd * (v_ref - st["v"])
+
+    return simulate_arm(plant, law, dwell * speeds.size)
 
 
 def ramp_experiment(plant: ArmPlant, peak: float, duration: float) -> ArmLog:

@@ -37,7 +37,14 @@ import numpy as np
 
 from .base import PlantComponent
 
-__all__ = ["CurrentLoop", "CurrentLoopParams", "DCMotorParams", "ServoMotor", "pwm_quantise"]
+__all__ = [
+    "CurrentLoop",
+    "CurrentLoopParams",
+    "DCMotorParams",
+    "ServoMotor",
+    "current_loop_response",
+    "pwm_quantise",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -134,6 +141,29 @@ def pwm_quantise(voltage: float, v_max: float = 10.0, levels: int = 127) -> floa
     escs = levels / v_max
     mag = min(int(abs(voltage) * escs), levels)
     return math.copysign(mag / escs, voltage) if mag else 0.0
+
+
+def current_loop_response(
+    motor: DCMotorParams, loop: CurrentLoopParams, omega: float, delay: float = 1e-3
+) -> complex:
+    """The linear sampled current loop ``i / id`` at ``omega`` [rad/s] (no limits, no quantisation).
+
+    The voltage of sample ``k`` acts from ``t_k + delay`` (as :class:`ServoMotor` with a
+    substep of ``delay``); the armature ``L di/dt = V - R i`` (back-emf neglected) sampled
+    exactly gives ``i_{k+1} = a i_k + g1 V_{k-1} + g2 V_k``, ``a = exp(-R Ts / L)``; the PI of
+    the listing is ``C(z) = kpi + kii Ts z / (z - 1)``; the current is measured at the
+    sample. Returns ``T = C P / (1 + C P)`` at ``z = exp(j omega Ts)``; the current lags
+    its reference by ``-arg T``.
+    """
+    r, ell, ts = motor.r, motor.l, loop.ts
+    d = min(max(delay, 0.0), ts)
+    a = math.exp(-r * ts / ell)
+    g2 = -math.expm1(-r * (ts - d) / ell) / r
+    g1 = math.exp(-r * (ts - d) / ell) * -math.expm1(-r * d / ell) / r
+    z = complex(math.cos(omega * ts), math.sin(omega * ts))
+    c = loop.kpi + loop.kii * ts * z / (z - 1.0)
+    p = (g2 + g1 / z) / (z - a)
+    return c * p / (1.0 + c * p)
 
 
 class CurrentLoop:
