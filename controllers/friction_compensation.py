@@ -16,8 +16,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from furuta_pin.controllers.base import Controller
 
+from furuta_pin.controllers.base import Controller
 from furuta_pin.errors import ControllerError
 from furuta_pin.plant.friction import LuGreParams
 

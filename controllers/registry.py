@@ -11,27 +11,33 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
 from furuta_pin.closed_form.hernandez_guzman import Params
 from furuta_pin.errors import ControllerError
 from furuta_pin.model import FurutaModel
+from furuta_pin.rig import DEFAULT_RIG
 
 from .base import Controller, StateFeedback
 from .io_linearising import IOLinearising
 from .lqr import LQR
 from .smooth import SmoothController
-from .supervisor import Supervisor
+from .supervisor import DEFAULT_REGION, CatchRegion, Supervisor
 from .swingup_astrom import AstromFurutaSwingUp
 from .swingup_speed_gradient import SpeedGradientSwingUp
 from .swingup_textbook import TextbookGains, TextbookSwingUp
 
 __all__ = [
+    "ASTROM_GAINS",
     "DEFAULT_CONTROLLER",
     "DEFAULT_TEXTBOOK_GAINS",
     "REGISTRY",
+    "SMOOTH_FACTORS",
+    "SPEED_GRADIENT_GAINS",
     "TABLE_15_3A",
+    "TEXTBOOK_SETTINGS",
     "ControllerEntry",
     "controller_names",
     "default_lqr",
@@ -40,6 +46,8 @@ __all__ = [
 ]
 
 DEFAULT_CONTROLLER = "textbook"
+
+T = TypeVar("T")
 
 #: Table 15.3a in the package order (k1, k3, k2, k4) of the textbook's (k1, k2, k3, k4); tau = -K z.
 TABLE_15_3A = np.array([-0.0118, -0.2742, -0.0118, -0.0298])
@@ -84,7 +92,7 @@ def _params(model: FurutaModel) -> Params:
 
 
 def _textbook(
-    gains: TextbookGains, catch: str, fallback: float | None
+    gains: TextbookGains, catch: str | CatchRegion, fallback: float | None
 ) -> Callable[[FurutaModel], Controller]:
     def make(model: FurutaModel) -> Controller:
         sw = TextbookSwingUp(_params(model), gains, model=model)
@@ -96,23 +104,63 @@ def _textbook(
 def _supervised(swing: Callable[[FurutaModel], Controller], name: str) -> Callable[[FurutaModel], Controller]:
     def make(model: FurutaModel) -> Controller:
         return Supervisor(
-            swing(model), default_lqr(model), catch="simulation", fallback=DEFAULT_FALLBACK, name=name
+            swing(model), default_lqr(model), catch=DEFAULT_REGION, fallback=DEFAULT_FALLBACK, name=name
         )
 
     return make
 
 
+#: Astrom-Furuta gains of the ``astrom`` entry: k = 60 rad/s^2, a_max = 30 rad/s^2, the energy
+#: target E_0 = 0.1 m1 g l1 and the arm PD (3 1/s^2, 3 1/s); without the two extensions it does not
+#: catch (docs/simulation.md).
+ASTROM_GAINS: dict[str, float] = {"k": 60.0, "a_max": 30.0, "e_margin": 0.1, "kp_arm": 3.0, "kd_arm": 3.0}
+
+#: Speed-gradient gains of the ``speed_gradient`` entry per rig (:meth:`SpeedGradientSwingUp.scaled`:
+#: k, momentum weight, energy target E_0 in units of m1 g l1); other rigs use the textbook rig's.
+#: With E_0 = 0 neither catches under the rig's sensors (docs/simulation.md).
+SPEED_GRADIENT_GAINS: dict[str, dict[str, float]] = {
+    "hernandez_guzman": {"k": 4.0, "momentum_weight": 0.5, "e_margin": 0.1},
+    "acosta": {"k": 30.0, "momentum_weight": 3.0, "e_margin": 0.05},
+}
+
+#: (15.10) gains and catch test of the ``textbook`` entry per rig; other rigs use the textbook rig's.
+#: On acosta: K_E = 1000, k_w = 1, k_d = 0.5, k_th = 2, x4, and the catch window.
+TEXTBOOK_SETTINGS: dict[str, tuple[TextbookGains, str | CatchRegion]] = {
+    "hernandez_guzman": (DEFAULT_TEXTBOOK_GAINS, "simulation"),
+    "acosta": (TextbookGains(kE=1000.0, kw=1.0, kd=0.5, kth=2.0, output_factor=4.0), DEFAULT_REGION),
+}
+
+#: The smooth law's gains in units of the rig's (2.18) constants: k1 = c1 a0 / b, k2 = c2 w0 / b,
+#: k3 = c3 w0 (w0 = sqrt(a0)); found by a random search on the acosta rig (docs/simulation.md).
+SMOOTH_FACTORS: tuple[float, float, float] = (8.42, 12.76, 0.54)
+
+
+def _for_rig(table: dict[str, T], model: FurutaModel) -> T:
+    """The entry of ``table`` for the model's rig, else the textbook rig's."""
+    name = model.rig.name if model.rig is not None else DEFAULT_RIG
+    return table.get(name, table[DEFAULT_RIG])
+
+
+def _textbook_default(model: FurutaModel) -> Controller:
+    gains, catch = _for_rig(TEXTBOOK_SETTINGS, model)
+    return _textbook(gains, catch, DEFAULT_FALLBACK)(model)
+
+
 def _smooth(model: FurutaModel) -> Controller:
     a0, b = SmoothController.acosta_constants(model)
     w0 = math.sqrt(a0)
-    # Locally stable at the upright (check_upright); see docs/simulation.md for what it does from hanging.
-    return SmoothController(model, k1=a0 / b, k2=2.0 * w0 / b, k3=0.2 * w0)
+    c1, c2, c3 = SMOOTH_FACTORS
+    return SmoothController(model, k1=c1 * a0 / b, k2=c2 * w0 / b, k3=c3 * w0)
 
 
 REGISTRY: dict[str, ControllerEntry] = {
     "textbook": ControllerEntry(
-        _textbook(DEFAULT_TEXTBOOK_GAINS, "simulation", DEFAULT_FALLBACK),
+        _textbook_default,
         "(15.10) swing-up, K_E=480 k_w=1 k_d=1.5 k_th=2 x4, + Table 15.3a; catch test of Fig. 15.8 (default)",
+    ),
+    "textbook_window": ControllerEntry(
+        _textbook(DEFAULT_TEXTBOOK_GAINS, DEFAULT_REGION, DEFAULT_FALLBACK),
+        "the default's (15.10) gains and Table 15.3a, caught in the window |e| < 0.3 rad, |de| < 4 rad/s",
     ),
     "textbook_fig15_8": ControllerEntry(
         _textbook(TextbookGains.fig_15_8(), "simulation", None),
@@ -123,15 +171,18 @@ REGISTRY: dict[str, ControllerEntry] = {
         "(15.10) with the section 15.7 gains K_E=480 k_th=17 x5.8, + Table 15.3a, the C++ catch test",
     ),
     "astrom": ControllerEntry(
-        _supervised(lambda m: AstromFurutaSwingUp(m), "astrom"),
-        "Astrom-Furuta energy swing-up on the arm acceleration, + LQR",
+        _supervised(lambda m: AstromFurutaSwingUp(m, **ASTROM_GAINS), "astrom"),
+        "Astrom-Furuta energy swing-up on the arm acceleration, E_0 = 0.1 m g l, arm PD, + LQR; catch window",
     ),
     "speed_gradient": ControllerEntry(
-        _supervised(lambda m: SpeedGradientSwingUp.scaled(m), "speed_gradient"),
-        "Acosta-Gordillo speed-gradient swing-up (3.1) on energy and arm momentum, + LQR",
+        _supervised(
+            lambda m: SpeedGradientSwingUp.scaled(m, **_for_rig(SPEED_GRADIENT_GAINS, m)), "speed_gradient"
+        ),
+        "Acosta-Gordillo speed-gradient swing-up (3.1) on energy and arm momentum, E_0 > 0, + LQR; window",
     ),
     "smooth": ControllerEntry(
-        _smooth, "Acosta section 3.3: u = k1 sin 2q1 + k2 cos q1 dq1 + k3 dq2, no switch"
+        _smooth,
+        "Acosta section 3.3: u = k1 sin 2q1 + k2 cos q1 dq1 + k3 dq2, no switch (swings up on acosta)",
     ),
     "lqr": ControllerEntry(default_lqr, "LQR stabiliser alone (start near the upright)"),
     "table_15_3a": ControllerEntry(table_15_3a, "Table 15.3a state feedback alone (start near the upright)"),

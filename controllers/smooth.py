@@ -19,6 +19,14 @@ the loop on ``(q1, dq1, dq2)`` has the characteristic polynomial
 At the hanging position the same ``k1`` gives the pendulum the stiffness
 ``-a0 + 2 b k1 > 0``, i.e. makes the bottom unstable, which is what swings it up.
 :meth:`SmoothController.check_upright` evaluates these conditions.
+
+What Acosta claims: a single smooth law "to solve the whole problem, i.e. swing-up and
+stabilization" without any switch, with almost-global stability unproven, and Fig. 7 an
+experiment that swings up from the lower position and balances. Reproduced here on the
+conservative ``acosta`` rig (1 ms, 15 N m) with the registry's gains
+(:data:`furuta_pin.controllers.registry.SMOOTH_FACTORS`, found by a random search; about one
+in four stable gain sets swings up); not on the textbook rig, whose 0.092 N m limit is far
+below what the law asks for (``docs/simulation.md``).
 """
 
 from __future__ import annotations

@@ -8,7 +8,18 @@ theta1d = 0 else theta1d = 6.2832`` is the same rule on ``[0, 2 pi + pi)`` only.
 The catch test is one of
 
 * ``"simulation"`` (Fig. 15.8): ``sqrt(3 (theta1 - theta1d)^2 + 0.1 dtheta1^2) < 0.2``;
-* ``"experiment"`` (C++ listing, section 15.10): ``3 (theta1 - theta1d)^2 + dtheta1^2 < 0.05``.
+* ``"experiment"`` (C++ listing, section 15.10): ``3 (theta1 - theta1d)^2 + dtheta1^2 < 0.05``;
+* a :class:`CatchRegion` ``|theta1 - theta1d| < angle`` and ``|dtheta1| < rate`` (and
+  optionally ``|dtheta0| < arm_rate``): a window sized to the stabiliser's region of
+  attraction rather than to the textbook's energy band (``"region"`` is
+  :data:`DEFAULT_REGION`, 0.3 rad and 4 rad/s, used by the ``textbook_window``, ``astrom``
+  and ``speed_gradient`` entries of the registry; see ``docs/simulation.md``). Acosta
+  (section 3.1) notes that "the arm speed must be low for the success of any
+  stabiliser at the switching time"; ``arm_rate`` makes that a condition.
+
+The textbook tests are small: ``sqrt(3 e^2 + 0.1 de^2) < 0.2`` at ``e = 0`` needs
+``|de| < 0.63`` rad/s, i.e. the pendulum energy within ``J de^2 / 2 ~ 1.1e-4`` J of the
+upright's on the textbook rig, below the energy error of a 10 ms backward-difference rate.
 
 Once caught, the supervisor stays in balance mode (the C++ ``cambio`` latch)
 with ``theta1d`` frozen. With ``fallback`` set to an angle [rad], it returns to
@@ -22,19 +33,21 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from furuta_pin.checks import require_number
 from furuta_pin.errors import ControllerError
 
 from .base import Controller
 
-__all__ = ["CATCH_TESTS", "Supervisor", "catch_test", "nearest_upright"]
+__all__ = ["CATCH_TESTS", "DEFAULT_REGION", "CatchRegion", "Supervisor", "catch_test", "nearest_upright"]
 
 logger = logging.getLogger(__name__)
 
-CatchName = Literal["simulation", "experiment"]
+CatchName = Literal["simulation", "experiment", "region"]
 TWO_PI = 2.0 * math.pi
 
 
@@ -51,13 +64,44 @@ def _experiment(e: float, de: float) -> bool:
     return 3.0 * e * e + de * de < 0.05
 
 
-CATCH_TESTS = {"simulation": _simulation, "experiment": _experiment}
+@dataclass(frozen=True)
+class CatchRegion:
+    """The catch window ``|e| < angle`` and ``|de| < rate`` on the pendulum error ``e``.
+
+    Attributes:
+        angle: largest pendulum error at the catch [rad].
+        rate: largest pendulum rate at the catch [rad/s].
+        arm_rate: largest arm rate at the catch [rad/s] (``math.inf``: no condition).
+    """
+
+    angle: float = 0.3  # [rad]
+    rate: float = 4.0  # [rad/s]
+    arm_rate: float = math.inf  # [rad/s]
+
+    def __post_init__(self) -> None:
+        for name in ("angle", "rate"):
+            require_number(f"CatchRegion field '{name}'", getattr(self, name), error=ControllerError)
+        if not (isinstance(self.arm_rate, (int, float)) and self.arm_rate > 0):
+            raise ControllerError(
+                f"CatchRegion field 'arm_rate' must be > 0 rad/s (inf for none), got {self.arm_rate!r}"
+            )
+
+    def __call__(self, e: float, de: float, arm_rate: float = 0.0) -> bool:
+        """Whether the pendulum error ``e``, its rate ``de`` and the arm rate are inside the window."""
+        return abs(e) < self.angle and abs(de) < self.rate and abs(arm_rate) < self.arm_rate
+
+
+#: The catch window (0.3 rad, 4 rad/s) of the registry's ``textbook_window``, ``astrom`` and
+#: ``speed_gradient`` entries (docs/simulation.md: 100 % of the default grid for ``textbook_window``).
+DEFAULT_REGION = CatchRegion(0.3, 4.0)
+
+CATCH_TESTS = {"simulation": _simulation, "experiment": _experiment, "region": DEFAULT_REGION}
 
 
 def catch_test(name: str, error: float, rate: float) -> bool:
     """Evaluate the named catch condition on the pendulum error [rad] and rate [rad/s]."""
     try:
-        return CATCH_TESTS[name](error, rate)
+        return bool(CATCH_TESTS[name](error, rate))
     except KeyError:
         raise ControllerError(f"unknown catch test {name!r}; valid: {', '.join(CATCH_TESTS)}") from None
 
@@ -68,7 +112,7 @@ class Supervisor(Controller):
     Args:
         swing_up: the swing-up law (sees the raw measured state).
         stabiliser: the balancing law (sees the state about ``theta1d``).
-        catch: ``"simulation"`` or ``"experiment"`` (see the module docstring).
+        catch: ``"simulation"``, ``"experiment"``, ``"region"`` or a :class:`CatchRegion`.
         fallback: return to swing-up beyond this pendulum error [rad]; ``None`` latches.
         name: a label.
 
@@ -81,12 +125,18 @@ class Supervisor(Controller):
         self,
         swing_up: Controller,
         stabiliser: Controller,
-        catch: CatchName = "simulation",
+        catch: CatchName | CatchRegion = "simulation",
         fallback: float | None = None,
         name: str = "supervisor",
     ) -> None:
-        if catch not in CATCH_TESTS:
-            raise ControllerError(f"unknown catch test {catch!r}; valid: {', '.join(CATCH_TESTS)}")
+        if isinstance(catch, CatchRegion):
+            self._test = catch
+        elif isinstance(catch, str) and catch in CATCH_TESTS:
+            self._test = CATCH_TESTS[catch]
+        else:
+            raise ControllerError(
+                f"unknown catch test {catch!r}; valid: {', '.join(CATCH_TESTS)} or a CatchRegion"
+            )
         if fallback is not None and not (math.isfinite(fallback) and fallback > 0):
             raise ControllerError(f"Supervisor 'fallback' must be an angle > 0 rad or None, got {fallback!r}")
         self.swing_up = swing_up
@@ -95,6 +145,11 @@ class Supervisor(Controller):
         self.fallback = fallback
         self.name = name
         self.reset()
+
+    def _caught(self, e: float, de: float, arm_rate: float) -> bool:
+        if isinstance(self._test, CatchRegion):
+            return self._test(e, de, arm_rate)
+        return bool(self._test(e, de))
 
     def reset(self) -> None:
         """Start in swing-up mode."""
@@ -122,7 +177,7 @@ class Supervisor(Controller):
                 self.swing_up.reset()
         if not self.balancing:
             target = nearest_upright(float(x[1]))
-            if CATCH_TESTS[self.catch](float(x[1]) - target, float(x[3])):
+            if self._caught(float(x[1]) - target, float(x[3]), float(x[2])):
                 self.balancing = True
                 self.theta1d = target
                 self.t_catch = t

@@ -7,15 +7,31 @@ the arm acceleration ``a`` as the input. The pendulum's own energy (zero upright
     E_p = (J1 + m1 l1^2) dtheta_pend^2 / 2 + m1 g l1 (cos theta_pend - 1)
 
 then obeys ``dE_p/dt = -m1 l1 L0 cos(theta_pend) dtheta_pend a`` (the package's
-``M_12 = m1 l1 L0 cos theta_pend``), and the law
+``M_12 = m1 l1 L0 cos theta_pend``; on the full Furuta model the centripetal term
+``m1 l1^2 sin cos dtheta_arm^2`` adds work that does not depend on ``a``, which the
+reduced model neglects), and the classical law
 
-    a = sat_{a_max}( k (E_p / (m1 g l1)) sign(dtheta_pend cos theta_pend) )
+    a = sat_{a_max}( k ((E_p - E_0) / (m1 g l1)) sign(dtheta_pend cos theta_pend) )
 
-gives ``dE_p/dt = -m1 l1 L0 k (E_p / m1 g l1) |dtheta_pend cos theta_pend| <= 0`` for
-``E_p < 0``: the energy rises to zero, the homoclinic orbit. The arm is not
-regulated. The torque is computed from ``a`` by collocated partial feedback
-linearisation on the full model (:mod:`.pfl`), which restores the reaction the
-design neglected.
+gives ``dE_p/dt = -m1 l1 L0 k ((E_p - E_0) / m1 g l1) |dtheta_pend cos theta_pend|``: the
+energy converges monotonically to the target ``E_0`` (Åström-Furuta's ``E_0 = 0`` is
+the homoclinic orbit through the upright). The torque is computed from ``a`` by
+collocated partial feedback linearisation on the full model (:mod:`.pfl`), which
+restores the reaction the design neglected.
+
+Two additions make it a practical swing-up for a catch by a stabiliser (both off
+by default, so the default is the law above):
+
+* ``e_margin``: the target ``E_0 = e_margin * m1 g l1`` slightly above zero, so the
+  pendulum reliably passes over the top instead of creeping towards it (with
+  ``E_0 = 0`` it only reaches the upright in infinite time, and an energy
+  estimate biased by a few mJ, as a 10 ms backward difference gives, turns it
+  back short of any catch region);
+* ``kp_arm``, ``kd_arm``: an arm PD term ``- kp_arm theta_arm - kd_arm dtheta_arm``
+  added to ``a`` (the arm is otherwise not regulated and drifts by turns).
+
+From rest exactly at the bottom ``sign(dtheta cos theta) = 0``; the law then kicks
+with ``sign = +1`` (a real rig starts from its sensor noise; a simulation does not).
 """
 
 from __future__ import annotations
@@ -40,22 +56,46 @@ class AstromFurutaSwingUp(Controller):
         model: the plant model (pendulum parameters and the torque map).
         k: energy gain [rad/s^2] per unit of normalised energy ``E_p / (m1 g l1)``.
         a_max: arm-acceleration limit [rad/s^2] (Åström-Furuta's ``n g``, here on the arm).
+        e_margin: the energy target ``E_0`` in units of ``m1 g l1`` (0: the homoclinic orbit).
+        kp_arm: arm-position gain of the added PD term [1/s^2].
+        kd_arm: arm-rate gain of the added PD term [1/s].
     """
 
     name = "swingup_astrom"
 
-    def __init__(self, model: FurutaModel, k: float = 60.0, a_max: float = 30.0) -> None:
+    def __init__(
+        self,
+        model: FurutaModel,
+        k: float = 60.0,
+        a_max: float = 30.0,
+        e_margin: float = 0.0,
+        kp_arm: float = 0.0,
+        kd_arm: float = 0.0,
+    ) -> None:
         for nm, value in (("k", k), ("a_max", a_max)):
             if not (math.isfinite(value) and value > 0):
                 raise ControllerError(
                     f"AstromFurutaSwingUp '{nm}' must be a finite number > 0, got {value!r}"
                 )
+        for nm, value in (("e_margin", e_margin), ("kp_arm", kp_arm), ("kd_arm", kd_arm)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ControllerError(
+                    f"AstromFurutaSwingUp '{nm}' must be a finite number >= 0, got {value!r}"
+                )
         self.model = model
         self.k = k
         self.a_max = a_max
+        self.e_margin = e_margin
+        self.kp_arm = kp_arm
+        self.kd_arm = kd_arm
         M = model.mass_matrix(np.zeros(2))
         self._m22 = float(M[1, 1])
         self._mgl = float(-model.potential_energy(np.array([0.0, math.pi])) / 2.0)
+
+    @property
+    def target_energy(self) -> float:
+        """``E_0`` [J]."""
+        return self.e_margin * self._mgl
 
     def pendulum_energy(self, x: np.ndarray) -> float:
         """``E_p`` [J], zero upright at rest, ``-2 m1 g l1`` hanging."""
@@ -64,10 +104,11 @@ class AstromFurutaSwingUp(Controller):
     def arm_acceleration(self, x: np.ndarray) -> float:
         """The commanded arm acceleration [rad/s^2]."""
         s = float(x[3]) * math.cos(float(x[1]))
+        err = self.pendulum_energy(x) - self.target_energy
         sign = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
-        if sign == 0.0 and self.pendulum_energy(x) < -1e-12:
-            sign = 1.0  # at rest hanging, kick in a fixed direction to start
-        a = self.k * self.pendulum_energy(x) / self._mgl * sign
+        if sign == 0.0 and err < 0.0 and float(x[3]) == 0.0:
+            sign = 1.0  # at rest below the target, kick in a fixed direction to start
+        a = self.k * err / self._mgl * sign - self.kp_arm * float(x[0]) - self.kd_arm * float(x[2])
         return max(-self.a_max, min(self.a_max, a))
 
     def __call__(self, t: float, x: np.ndarray) -> float:

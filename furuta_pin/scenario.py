@@ -9,6 +9,16 @@ encoders (1600 and 4000 counts/rev) and backward-difference rates, for 15 s.
 
 "Balanced" means ``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below 0.05 rad
 over the last 2 s of the run.
+
+Friction. When the rig declares friction (``Rig.arm_friction``, ``Rig.pend_damping``;
+the ``acosta`` rig carries Acosta's Table 2 LuGre law and (2.27)), the plant composes
+it by default (:func:`plant_components`); ``Scenario.friction = False`` (``--no-friction``)
+simulates the rigid bodies alone. The default rig declares none.
+
+Compensation. ``Scenario.compensation = True`` (``--compensate``) wraps the controller in
+:class:`~furuta_pin.controllers.friction_compensation.FrictionCompensated` (Acosta Fig. 4):
+a LuGre observer with the rig's declared arm law, on the measured arm rate, adds its
+friction estimate to the torque. The rig must declare an arm friction law.
 """
 
 from __future__ import annotations
@@ -21,15 +31,18 @@ from pathlib import Path
 import numpy as np
 
 from .controllers.base import Controller
+from .controllers.friction_compensation import FrictionCompensated
 from .controllers.registry import DEFAULT_CONTROLLER, make_controller
 from .controllers.supervisor import Supervisor
 from .controllers.swingup_textbook import TextbookSwingUp
 from .errors import SimulationError
 from .log import SimLog
 from .model import FurutaModel, load_model
+from .plant.base import PlantComponent
+from .plant.friction import ArmFriction, PendulumDamping
 from .plant.sensors import SensorConfig
 from .rig import DEFAULT_RIG
-from .simulator import SimConfig, Simulator
+from .simulator import Plant, SimConfig, Simulator
 
 __all__ = [
     "BALANCE_TOL",
@@ -39,7 +52,9 @@ __all__ = [
     "Scenario",
     "balanced",
     "build",
+    "plant_components",
     "run_scenario",
+    "supervisor_of",
 ]
 
 logger = logging.getLogger(__name__)
@@ -66,6 +81,8 @@ class Scenario:
         velocity: ``"backward"``, ``"filter"`` or ``"exact"``.
         delay: input delay [samples].
         substep: largest RK4 step [s].
+        friction: compose the friction the rig declares (arm law, pendulum damping).
+        compensation: add the LuGre observer's friction estimate (Acosta Fig. 4) to the torque.
     """
 
     rig: str = DEFAULT_RIG
@@ -80,6 +97,8 @@ class Scenario:
     velocity: str = "backward"
     delay: int = 0  # [samples]
     substep: float = 1e-3  # [s]
+    friction: bool = True
+    compensation: bool = False
 
 
 @dataclass
@@ -95,6 +114,7 @@ class RunResult:
     t_catch: float | None  # [s]
     balanced: bool
     files: dict[str, str] = field(default_factory=dict)
+    components: tuple[PlantComponent, ...] = ()
 
     @property
     def final_state(self) -> np.ndarray:
@@ -119,6 +139,8 @@ class RunResult:
             "noise": sc.noise,
             "seed": sc.seed,
             "x0": list(sc.x0),
+            "friction": [c.name for c in self.components],
+            "compensation": sc.compensation,
             "caught": self.caught,
             "t_catch": self.t_catch,
             "balanced": self.balanced,
@@ -154,7 +176,38 @@ def build(sc: Scenario) -> tuple[FurutaModel, Controller, SimConfig, SensorConfi
     counts = rig.counts_per_rev if (sc.quantise and rig is not None) else None
     sensors = SensorConfig(counts_per_rev=counts, noise_std=sc.noise, velocity=sc.velocity, seed=sc.seed)  # type: ignore[arg-type]
     controller = make_controller(sc.controller, model)
+    if sc.compensation:
+        if rig is None or rig.arm_friction is None:
+            raise SimulationError(
+                f"compensation needs the rig's arm friction law; rig {sc.rig!r} declares none"
+            )
+        controller = FrictionCompensated(controller, rig.arm_friction, ts)
     return model, controller, config, sensors
+
+
+def supervisor_of(controller: Controller) -> Supervisor | None:
+    """The supervisor inside ``controller`` (itself, or the inner law of a compensation wrapper)."""
+    while isinstance(controller, FrictionCompensated):
+        controller = controller.inner
+    return controller if isinstance(controller, Supervisor) else None
+
+
+def plant_components(sc: Scenario, model: FurutaModel) -> tuple[PlantComponent, ...]:
+    """The friction components the rig declares, if ``sc.friction`` (else none).
+
+    ``rig.arm_friction`` becomes an :class:`~furuta_pin.plant.friction.ArmFriction` (the
+    command is the arm torque) and ``rig.pend_damping > 0`` a
+    :class:`~furuta_pin.plant.friction.PendulumDamping` (Acosta (2.27)).
+    """
+    rig = model.rig
+    if not sc.friction or rig is None:
+        return ()
+    out: list[PlantComponent] = []
+    if rig.arm_friction is not None:
+        out.append(ArmFriction(model, rig.arm_friction))
+    if rig.pend_damping > 0.0:
+        out.append(PendulumDamping(rig.pend_damping))
+    return tuple(out)
 
 
 def run_scenario(sc: Scenario) -> RunResult:
@@ -172,16 +225,23 @@ def run_scenario(sc: Scenario) -> RunResult:
         "quantise": str(sc.quantise),
         "seed": str(sc.seed),
     }
-    log = Simulator(model, controller, config, sensors).run(np.array(sc.x0, dtype=float), meta=meta)
-    t_catch = controller.t_catch if isinstance(controller, Supervisor) else None
+    components = plant_components(sc, model)
+    meta["friction"] = ",".join(c.name for c in components) or "none"
+    plant = Plant(model, components)
+    log = Simulator(plant, controller, config, sensors).run(np.array(sc.x0, dtype=float), meta=meta)
+    sup = supervisor_of(controller)
+    t_catch = sup.t_catch if sup is not None else None
     caught = t_catch is not None
-    return RunResult(sc, log, model, controller, config, caught, t_catch, balanced(log))
+    return RunResult(
+        sc, log, model, controller, config, caught, t_catch, balanced(log), components=components
+    )
 
 
 def swing_gains(controller: Controller) -> object | None:
     """The (15.10) gains of a supervisor's textbook swing-up, if any (for V in the figure)."""
-    if isinstance(controller, Supervisor) and isinstance(controller.swing_up, TextbookSwingUp):
-        return controller.swing_up.gains
+    sup = supervisor_of(controller)
+    if sup is not None and isinstance(sup.swing_up, TextbookSwingUp):
+        return sup.swing_up.gains
     return None
 
 

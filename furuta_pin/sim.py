@@ -50,6 +50,20 @@ def _parser() -> argparse.ArgumentParser:
         "--quantise", dest="quantise", action="store_true", default=True, help="model encoders (default)"
     )
     q.add_argument("--no-quantise", dest="quantise", action="store_false", help="exact angles")
+    fr = p.add_mutually_exclusive_group()
+    fr.add_argument(
+        "--friction",
+        dest="friction",
+        action="store_true",
+        default=True,
+        help="compose the friction the rig declares (default; the acosta rig has Table 2 LuGre)",
+    )
+    fr.add_argument("--no-friction", dest="friction", action="store_false", help="rigid bodies only")
+    p.add_argument(
+        "--compensate",
+        action="store_true",
+        help="add a LuGre observer's friction estimate to the torque (Acosta Fig. 4; rigs with arm friction)",
+    )
     p.add_argument(
         "--velocity", default="backward", choices=("backward", "filter", "exact"), help="rate estimator"
     )
@@ -126,6 +140,8 @@ def _summary_text(summary: dict[str, object]) -> str:
     lines = [
         f"rig {summary['rig']}, controller {summary['controller']}, {summary['duration']:g} s at Ts = "
         f"{float(summary['ts']) * 1e3:g} ms",  # type: ignore[arg-type]
+        f"friction: {', '.join(summary['friction']) or 'none'}"  # type: ignore[arg-type]
+        + (", compensated" if summary.get("compensation") else ""),
         f"catch: {f'at t = {tc:.2f} s' if tc is not None else 'none'}",
         f"final state (theta_arm, theta_pend, dtheta_arm, dtheta_pend): ({fs})",
         f"peak torque: {summary['max_abs_torque']:.4g} N m",
@@ -165,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
             "substep": args.substep,
             "saturation": _saturation(args.saturation),
             "quantise": args.quantise,
+            "friction": args.friction,
+            "compensation": args.compensate,
             "noise": args.noise,
             "seed": args.seed,
             "velocity": args.velocity,

@@ -16,18 +16,19 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from furuta_pin.controllers.base import StateFeedback
+
+from furuta_pin import get_rig, load_model
+from furuta_pin.closed_form.hernandez_guzman import Params
+from furuta_pin.controllers.base import Controller, StateFeedback
+from furuta_pin.controllers.friction_compensation import FrictionCompensated
 from furuta_pin.controllers.io_linearising import IOLinearising
 from furuta_pin.controllers.registry import DEFAULT_TEXTBOOK_GAINS, TABLE_15_3A, default_lqr
 from furuta_pin.controllers.supervisor import Supervisor
 from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp
-
-from furuta_pin import get_rig, load_model
-from furuta_pin.closed_form.hernandez_guzman import Params
 from furuta_pin.figures import plot_run
 from furuta_pin.plant.sensors import SensorConfig
-from furuta_pin.scenario import balanced
-from furuta_pin.simulator import SimConfig, simulate
+from furuta_pin.scenario import Scenario, balanced, plant_components, run_scenario
+from furuta_pin.simulator import Plant, SimConfig, simulate
 from furuta_pin.sweeps import largest_recovered, success_map
 
 IMG = Path("docs/img")
@@ -96,33 +97,57 @@ def experiment_15_7(duration: float) -> dict:
     return out
 
 
-def default_map(n: int) -> dict:
-    """Success of the default controller over (theta_pend0, dtheta_pend0) near hanging."""
+def _maps(names: tuple[str, ...], n: int) -> dict:
+    """Success maps of registry controllers on the textbook rig, exact and quantised sensors.
+
+    The vectorised supervisor implements the textbook catch tests only, so every map but the
+    default's with exact sensors runs on the simulator backend.
+    """
+    from furuta_pin.controllers.registry import make_controller
+
     model = load_model("hernandez_guzman")
     rig = model.rig
-    theta = math.pi + np.linspace(-0.5, 0.5, n)
-    rate = np.linspace(-2.0, 2.0, n)
+    theta, rate = math.pi + np.linspace(-0.5, 0.5, n), np.linspace(-2.0, 2.0, n)
     cfg = SimConfig(ts=rig.ts, duration=15.0, saturation=rig.torque_limit)
-
-    def factory(m):
-        return _supervisor(m, DEFAULT_TEXTBOOK_GAINS, fallback=0.6)
-
-    res = {}
     maps = {}
-    for label, sensors, backend in (
-        ("exact", SensorConfig.exact(), "batched"),
-        ("quantised", SensorConfig(counts_per_rev=rig.counts_per_rev), "simulator"),
-    ):
-        sm = success_map(model, factory, theta, rate, cfg, sensors, backend=backend)
-        maps[label] = sm
-        res[label] = sm.fraction
+    for name in names:
+        for label, sensors in (
+            ("exact", SensorConfig.exact()),
+            ("quantised", SensorConfig(counts_per_rev=rig.counts_per_rev)),
+        ):
+            backend = "batched" if (name, label) == ("textbook", "exact") else "simulator"
+            maps[name, label] = success_map(
+                model,
+                lambda m, name=name: make_controller(name, m),
+                theta,
+                rate,
+                cfg,
+                sensors,
+                backend=backend,
+            )
+    return maps
+
+
+def _fractions(maps: dict) -> dict[str, dict[str, float]]:
+    out: dict[str, dict[str, float]] = {}
+    for (name, label), sm in maps.items():
+        out.setdefault(name, {})[label] = sm.fraction
+    return out
+
+
+def default_map(n: int) -> dict:
+    """Success of the default controller, and of the same law in the catch window, near hanging.
+
+    Writes ``docs/img/success_map.png`` (rows: ``textbook``, ``textbook_window``; columns: sensors).
+    """
+    maps = _maps(("textbook", "textbook_window"), n)
     import matplotlib
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
-    for ax, (label, sm) in zip(axes, maps.items()):
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8), layout="constrained")
+    for ax, ((name, label), sm) in zip(axes.ravel(), maps.items()):
         ax.pcolormesh(
             sm.theta - math.pi,
             sm.rate,
@@ -132,12 +157,17 @@ def default_map(n: int) -> dict:
             vmax=1,
             shading="nearest",
         )
-        ax.set_title(f"default controller, {label} sensors: {100 * sm.fraction:.0f} % balanced at 15 s")
+        ax.set_title(f"{name}, {label}: {100 * sm.fraction:.0f} % balanced at 15 s")
         ax.set_xlabel(r"$\theta_{pend}(0) - \pi$ [rad]")
         ax.set_ylabel(r"$\dot\theta_{pend}(0)$ [rad/s]")
     fig.savefig(IMG / "success_map.png", dpi=110)
     plt.close(fig)
-    return res
+    return _fractions(maps)
+
+
+def registry_maps(n: int) -> dict:
+    """Success fractions of the astrom and speed-gradient entries over the same grid."""
+    return _fractions(_maps(("astrom", "speed_gradient"), n))
 
 
 def acosta_roa(tol: float) -> dict:
@@ -157,17 +187,104 @@ def acosta_roa(tol: float) -> dict:
     return out
 
 
+def _swing_row(sc: Scenario) -> dict:
+    res = run_scenario(sc)
+    m, log = res.model, res.log
+    p2 = np.array([m.arm_momentum(x[:2], x[2:]) for x in log.x])
+    return {
+        "rig": sc.rig,
+        "controller": sc.controller,
+        "quantise": sc.quantise,
+        "friction": ",".join(res.summary()["friction"]) or "none",  # type: ignore[arg-type]
+        "compensation": sc.compensation,
+        "caught": res.caught,
+        "t_catch": res.t_catch,
+        "balanced": res.balanced,
+        "max_abs_torque": res.max_abs_torque,
+        "E_end": float(log.energy[-1]),
+        "max_abs_p2": float(np.max(np.abs(p2))),
+    }
+
+
+def swing_ups() -> list[dict]:
+    """Each swing-up under the supervisor (and the smooth law) from the default start, 15 s.
+
+    The textbook rig with its sensors; the acosta rig without friction, with Table 2 friction, and
+    with it compensated (Acosta Fig. 4), with the rig's encoders and with exact angles.
+    """
+    from joblib import Parallel, delayed
+
+    names = ("textbook", "astrom", "speed_gradient", "smooth")
+    scenarios = [Scenario(controller=n) for n in ("textbook_window", *names)]
+    for quantise in (True, False):
+        for n in names:
+            scenarios += [
+                Scenario(rig="acosta", controller=n, quantise=quantise, friction=False),
+                Scenario(rig="acosta", controller=n, quantise=quantise),
+                Scenario(rig="acosta", controller=n, quantise=quantise, compensation=True),
+            ]
+    return list(Parallel(n_jobs=2)(delayed(_swing_row)(sc) for sc in scenarios))
+
+
+class _Zero(Controller):
+    name = "zero"
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        return 0.0
+
+
+def zero_input_drift(duration: float = 3.0) -> dict:
+    """E and p2 under zero inner control on acosta (pendulum released 2.5 rad from hanging), 1 ms, exact."""
+    model = load_model("acosta")
+    rig = model.rig
+    out = {}
+    for label, fr, comp in (
+        ("no friction", False, False),
+        ("uncompensated", True, False),
+        ("compensated", True, True),
+    ):
+        sc = Scenario(rig="acosta", friction=fr)
+        plant = Plant(model, plant_components(sc, model))
+        c: Controller = FrictionCompensated(_Zero(), rig.arm_friction, rig.ts) if comp else _Zero()
+        log = simulate(plant, c, [0.0, math.pi - 2.5, 0.0, 0.0], SimConfig(rig.ts, duration))
+        p2 = np.array([model.arm_momentum(x[:2], x[2:]) for x in log.x])
+        out[label] = {
+            "max_abs_p2": float(np.max(np.abs(p2))),
+            "p2_end": float(p2[-1]),
+            "dE": float(log.energy[-1] - log.energy[0]),
+            "max_abs_dE": float(np.max(np.abs(log.energy - log.energy[0]))),
+        }
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run all reproductions and print the numbers as JSON."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="coarser grids, shorter runs")
+    ap.add_argument(
+        "--only", choices=("swing_ups", "compensation", "success_map"), help="run one section only"
+    )
     args = ap.parse_args(argv)
     IMG.mkdir(parents=True, exist_ok=True)
+    if args.only is not None:
+        section = {
+            "swing_ups": swing_ups,
+            "compensation": zero_input_drift,
+            "success_map": lambda: {
+                "default": default_map(5 if args.quick else 11),
+                "registry": registry_maps(5 if args.quick else 11),
+            },
+        }[args.only]
+        print(json.dumps({args.only: section()}, indent=2))
+        return 0
     results = {
+        "swing_ups": swing_ups(),
+        "zero_input_drift": zero_input_drift(),
         "fig_15_8": fig_15_8(60.0 if args.quick else 200.0),
         "experiment_15_7": experiment_15_7(30.0),
         "acosta_roa": acosta_roa(0.02 if args.quick else 2e-3),
         "success_map": default_map(5 if args.quick else 11),
+        "registry_maps": registry_maps(5 if args.quick else 11),
     }
     print(json.dumps(results, indent=2))
     return 0

@@ -4,12 +4,13 @@ import math
 
 import numpy as np
 import pytest
-from furuta_pin.controllers.base import Controller
-from furuta_pin.controllers.friction_compensation import FrictionCompensated
 
 from furuta_pin import load_model
+from furuta_pin.controllers.base import Controller
+from furuta_pin.controllers.friction_compensation import FrictionCompensated
 from furuta_pin.errors import ControllerError
 from furuta_pin.plant.friction import ArmFriction, PendulumDamping, acosta_table2_lugre
+from furuta_pin.scenario import Scenario, run_scenario
 from furuta_pin.simulator import Plant, SimConfig, simulate
 
 
@@ -51,3 +52,27 @@ def test_wrapper_rejects_bad_arguments():
         FrictionCompensated(object(), acosta_table2_lugre(), 0.001)  # type: ignore[arg-type]
     with pytest.raises(ControllerError, match="ts"):
         FrictionCompensated(_Zero(), acosta_table2_lugre(), 0.0)
+
+
+def _acosta_swing(controller: str, compensation: bool):
+    sc = Scenario(
+        rig="acosta", controller=controller, quantise=False, compensation=compensation, duration=8.0
+    )
+    return run_scenario(sc)
+
+
+@pytest.mark.parametrize(("controller", "t_max"), [("speed_gradient", 6.0), ("textbook", 4.0)])
+def test_compensated_swing_up_catches_on_acosta_uncompensated_sticks(controller, t_max):
+    """Acosta Remark 3.1: with Table 2 friction compensated the law catches; without, the arm sticks.
+
+    Uncompensated, the law's torque never reaches the breakaway torque tau_s (2.80 N m), so the
+    arm never breaks away and the pendulum only swings freely.
+    """
+    comp = _acosta_swing(controller, True)
+    unc = _acosta_swing(controller, False)
+    assert comp.summary()["friction"] == unc.summary()["friction"] != []
+    assert comp.caught and comp.t_catch < t_max and comp.balanced
+    assert not unc.caught and not unc.balanced
+    tau_s = min(acosta_table2_lugre().tau_s)  # type: ignore[arg-type]
+    assert unc.max_abs_torque < 0.1 * tau_s
+    assert np.max(np.abs(unc.log.x[:, 0])) < 0.05  # [rad], the arm never breaks away

@@ -39,7 +39,6 @@ def test_human_summary(tmp_path, capsys):
 def test_list(capsys):
     """--list names every preset rig and every registered controller."""
     from furuta_pin.controllers.registry import REGISTRY
-
     from furuta_pin.rig import PRESETS
 
     assert main(["--list"]) == 0
@@ -88,3 +87,46 @@ def test_subprocess_error_has_no_traceback(tmp_path):
     )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.startswith("error: unknown rig 'nope'")
+
+
+def _acosta_run(tmp_path, capsys, *flags):
+    out = tmp_path / "_".join(f.strip("-") for f in flags or ("default",))
+    argv = ["--rig", "acosta", "--controller", "lqr", "--x0", "0,0.3,0,0", "--duration", "1"]
+    assert main([*argv, *flags, "--json", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    return summary, read_csv(summary["files"]["csv"])
+
+
+def test_friction_flag_composes_the_rigs_declared_friction(tmp_path, capsys):
+    """On acosta the JSON lists the rig's LuGre arm law and (2.27) damping; --no-friction lists none."""
+    from furuta_pin import get_rig, load_model
+    from furuta_pin.plant.friction import ArmFriction, PendulumDamping
+
+    rig = get_rig("acosta")
+    expected = [
+        ArmFriction(load_model("acosta"), rig.arm_friction).name,
+        PendulumDamping(rig.pend_damping).name,
+    ]
+    on, _ = _acosta_run(tmp_path, capsys)
+    explicit, _ = _acosta_run(tmp_path, capsys, "--friction")
+    off, _ = _acosta_run(tmp_path, capsys, "--no-friction")
+    assert on["friction"] == expected and explicit["friction"] == expected
+    assert off["friction"] == []
+    assert main(["--json", "--duration", "0.1", "--out", str(tmp_path / "hg")]) == 0
+    assert json.loads(capsys.readouterr().out)["friction"] == []  # the textbook rig declares none
+
+
+def test_friction_changes_the_trajectory(tmp_path, capsys):
+    """Table 2 friction (tau_s = 2.93 N m) changes the LQR's arm path by many encoder counts in 1 s."""
+    _, with_fr = _acosta_run(tmp_path, capsys, "--friction")
+    _, without = _acosta_run(tmp_path, capsys, "--no-friction")
+    count = 2 * math.pi / 1024  # one arm encoder count of the acosta rig [rad]
+    gap = np.max(np.abs(with_fr.x[:, 0] - without.x[:, 0]))
+    assert gap > 10 * count
+    np.testing.assert_array_equal(with_fr.t, without.t)
+
+
+def test_compensation_needs_a_declared_friction_law(tmp_path, capsys):
+    """--compensate on a rig without an arm friction law exits 2 naming the missing law."""
+    assert main(["--compensate", "--out", str(tmp_path)]) == 2
+    assert "compensation needs the rig's arm friction law" in capsys.readouterr().err

@@ -4,9 +4,15 @@ import math
 
 import numpy as np
 import pytest
-from furuta_pin.controllers.base import Controller, StateFeedback
-from furuta_pin.controllers.supervisor import Supervisor, catch_test, nearest_upright
 
+from furuta_pin.controllers.base import Controller, StateFeedback
+from furuta_pin.controllers.supervisor import (
+    DEFAULT_REGION,
+    CatchRegion,
+    Supervisor,
+    catch_test,
+    nearest_upright,
+)
 from furuta_pin.errors import ControllerError
 
 K = np.array([-0.0118, -0.2742, -0.0118, -0.0298])
@@ -93,3 +99,35 @@ def test_bad_catch_name():
     """An unknown catch test raises ControllerError listing the valid ones."""
     with pytest.raises(ControllerError, match="simulation, experiment"):
         Supervisor(Probe(0.0), Probe(0.0), catch="fast")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("e", "de", "arm", "expected"),
+    [
+        (0.29, 3.9, 0.0, True),
+        (0.31, 0.0, 0.0, False),  # beyond the 0.3 rad window
+        (0.0, 4.01, 0.0, False),  # beyond the 4 rad/s window
+        (-0.29, -3.9, 2.9, True),
+        (0.0, 0.0, 3.1, False),  # the arm is too fast (arm_rate = 3 rad/s)
+    ],
+)
+def test_catch_region_window(e, de, arm, expected):
+    """CatchRegion(0.3, 4, 3) catches iff |e| < 0.3 rad, |de| < 4 rad/s and |dtheta_arm| < 3 rad/s."""
+    region = CatchRegion(0.3, 4.0, arm_rate=3.0)
+    sup = Supervisor(Probe(0.0), StateFeedback(K), catch=region)
+    sup(0.25, np.array([0.0, 2 * math.pi + e, arm, de]))
+    assert (sup.mode == "balance") is expected
+    assert region(e, de, arm) is expected
+    assert catch_test("region", e, de) is (abs(e) < 0.3 and abs(de) < 4.0)  # DEFAULT_REGION: no arm term
+
+
+def test_catch_region_rejects_bad_values():
+    """A non-positive or non-finite window raises ControllerError naming the field."""
+    for kwargs, field in (
+        ({"angle": 0.0}, "angle"),
+        ({"rate": math.nan}, "rate"),
+        ({"arm_rate": -1.0}, "arm_rate"),
+    ):
+        with pytest.raises(ControllerError, match=field):
+            CatchRegion(**kwargs)
+    assert DEFAULT_REGION == CatchRegion(0.3, 4.0)

@@ -3,10 +3,10 @@
 import math
 
 import numpy as np
-from furuta_pin.controllers.base import StateFeedback
-from furuta_pin.controllers.registry import TABLE_15_3A
 
 from furuta_pin import load_model
+from furuta_pin.controllers.base import StateFeedback
+from furuta_pin.controllers.registry import TABLE_15_3A
 from furuta_pin.simulator import SimConfig
 from furuta_pin.sweeps import is_balanced, largest_recovered, recovers, success_map
 
@@ -48,3 +48,34 @@ def test_batched_and_simulator_maps_agree():
     )
     np.testing.assert_array_equal(a.success, b.success)
     assert 0 < a.fraction < 1
+
+
+def test_catch_window_widens_the_default_swing_ups_success():
+    """Near hanging the default law caught in the window balances from every start; the Fig. 15.8 test fails some.
+
+    The window |e| < 0.3, |de| < 4 contains the Fig. 15.8 set sqrt(3 e^2 + 0.1 de^2) < 0.2.
+    """
+    from furuta_pin.controllers.registry import make_controller
+    from furuta_pin.plant.sensors import SensorConfig
+
+    model = load_model("hernandez_guzman")
+    rig = model.rig
+    cfg = SimConfig(ts=rig.ts, duration=15.0, saturation=rig.torque_limit)
+    sensors = SensorConfig(counts_per_rev=rig.counts_per_rev)
+    theta, rate = math.pi + np.array([-0.05, 0.05, 0.3]), np.array([0.0, 1.0])
+    maps = {
+        name: success_map(
+            model,
+            lambda m, n=name: make_controller(n, m),
+            theta,
+            rate,
+            cfg,
+            sensors,
+            "simulator",
+            1,
+            progress=False,
+        )
+        for name in ("textbook", "textbook_window")
+    }
+    assert maps["textbook_window"].fraction == 1.0
+    assert maps["textbook"].fraction < maps["textbook_window"].fraction

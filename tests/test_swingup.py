@@ -4,12 +4,14 @@ import math
 
 import numpy as np
 import pytest
-from furuta_pin.controllers.io_linearising import IOLinearising
-from furuta_pin.controllers.swingup_speed_gradient import SpeedGradientSwingUp
-from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp, lyapunov_V
 
 from furuta_pin import get_rig, load_model
 from furuta_pin.closed_form.hernandez_guzman import Params
+from furuta_pin.controllers.io_linearising import IOLinearising
+from furuta_pin.controllers.pfl import torque_for_arm_acceleration
+from furuta_pin.controllers.swingup_astrom import AstromFurutaSwingUp
+from furuta_pin.controllers.swingup_speed_gradient import SpeedGradientSwingUp
+from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp, lyapunov_V
 from furuta_pin.errors import ControllerError
 from furuta_pin.simulator import integrate_closed_loop
 
@@ -117,6 +119,48 @@ def test_speed_gradient_Q_non_increasing():
     Q = np.array([c.objective(x) for x in X])
     assert np.max(np.diff(Q)) < 1e-12
     assert Q[-1] < 0.1 * Q[0]
+
+
+def test_speed_gradient_with_energy_target_drives_E_to_the_target():
+    """With E_0 = 0.2 m1 g l1 in Q, (3.1) keeps dQ/dt <= 0 and the total energy ends within 10% of E_0."""
+    m = load_model("hernandez_guzman")
+    c = SpeedGradientSwingUp.scaled(m, k=4.0, momentum_weight=0.5, u_max=0.092, e_margin=0.2)
+    mgl = -m.potential_energy(np.array([0.0, math.pi])) / 2.0
+    assert c.e_target == pytest.approx(0.2 * mgl, rel=1e-12)
+    t = np.linspace(0.0, 10.0, 2001)
+    X = integrate_closed_loop(m, c, [0.0, math.pi - 0.1, 0.0, 0.0], t, rtol=1e-10, atol=1e-12)
+    Q = np.array([c.objective(x) for x in X])
+    assert np.max(np.diff(Q)) < 1e-12
+    E_end = m.energy(X[-1, :2], X[-1, 2:])
+    assert abs(E_end - c.e_target) < 0.1 * c.e_target
+
+
+def test_astrom_law_drives_pendulum_energy_towards_the_target():
+    """The commanded arm acceleration a changes E_p by -M12 dtheta_pend a, of the sign of E_0 - E_p.
+
+    Astrom-Furuta's design: dE_p/dt = -m1 l1 L0 cos(theta) dtheta a + (the centripetal work the
+    reduced model neglects, independent of a). Checked on the full model with the PFL torque.
+    """
+    m = load_model("hernandez_guzman")
+    c = AstromFurutaSwingUp(m, k=60.0, a_max=30.0, e_margin=0.1)
+    mgl = -m.potential_energy(np.array([0.0, math.pi])) / 2.0
+    m22 = m.mass_matrix(np.zeros(2))[1, 1]
+
+    def e_rate(x, tau):
+        qdd = m.aba(x[:2], x[2:], np.array([tau, 0.0]))
+        return m22 * x[3] * qdd[1] - mgl * math.sin(x[1]) * x[3]
+
+    checked = 0
+    for x in _states(200, seed=5):
+        a = c.arm_acceleration(x)
+        err = c.pendulum_energy(x) - c.target_energy
+        part = e_rate(x, c(0.0, x)) - e_rate(x, float(torque_for_arm_acceleration(m, x, 0.0)))
+        m12 = m.mass_matrix(x[:2])[0, 1]
+        assert part == pytest.approx(-m12 * x[3] * a, rel=1e-7, abs=1e-12)
+        if abs(part) > 1e-9:
+            assert part * err < 0.0
+            checked += 1
+    assert checked > 150
 
 
 def test_io_output_decays_exponentially():
