@@ -36,13 +36,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from viz_runs import SWITCH_TIME, synthetic_run
+
+from furuta_pin import load_model
 from furuta_pin.viz.live import LiveView
 from furuta_pin.viz.replay import write_html
 from furuta_pin.viz.scene import FurutaScene
 from furuta_pin.viz.trajectory import Sample
-from viz_runs import SWITCH_TIME, synthetic_run
-
-from furuta_pin import load_model
 
 pytestmark = pytest.mark.filterwarnings("ignore:zmq.eventloop.ioloop is deprecated:DeprecationWarning")
 

@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from furuta_pin import PRESETS, load_model
 from furuta_pin.controllers.flatness import TABLE_15_2, FlatnessController
 from furuta_pin.controllers.lqi import LQI
 from furuta_pin.controllers.lqr import DLQR, LQR, LQRD
-
-from furuta_pin import PRESETS, load_model
 from furuta_pin.design import main
 from furuta_pin.linear import linearise, sampling_limit, to_textbook_order, unstable_pole
 

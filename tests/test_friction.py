@@ -5,10 +5,10 @@ import re
 
 import numpy as np
 import pytest
-from furuta_pin.controllers.base import Controller
 from scipy.integrate import solve_ivp
 
 from furuta_pin import load_model
+from furuta_pin.controllers.base import Controller
 from furuta_pin.plant.friction import (
     ACOSTA_K,
     ArmFriction,

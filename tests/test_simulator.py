@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
-from furuta_pin.controllers.base import Controller, StateFeedback
 
 from furuta_pin import load_model
+from furuta_pin.controllers.base import Controller, StateFeedback
 from furuta_pin.errors import DataError, SimulationError
 from furuta_pin.log import SimLog, read_csv, write_csv
 from furuta_pin.simulator import Plant, PlantComponent, SimConfig, simulate

@@ -18,10 +18,10 @@ import math
 import control
 import numpy as np
 import pytest
-from furuta_pin.controllers.flatness import TABLE_15_2, FlatnessController, textbook_gain
-from furuta_pin.controllers.pole_placement import PolePlacement
 
 from furuta_pin import load_model
+from furuta_pin.controllers.flatness import TABLE_15_2, FlatnessController, textbook_gain
+from furuta_pin.controllers.pole_placement import PolePlacement
 from furuta_pin.linear import (
     delayed_phase_margin,
     dlqr_gain,

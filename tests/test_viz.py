@@ -16,6 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import umsgpack
+from viz_runs import SWITCH_TIME, synthetic_run
+
+from furuta_pin import DataError, load_model
+from furuta_pin.log import SimLog, write_csv
 from furuta_pin.viz import cli
 from furuta_pin.viz.live import (
     LiveView,
@@ -35,10 +39,6 @@ from furuta_pin.viz.scene import (
     SceneStyle,
 )
 from furuta_pin.viz.trajectory import Sample, Trajectory
-from viz_runs import SWITCH_TIME, synthetic_run
-
-from furuta_pin import DataError, load_model
-from furuta_pin.log import SimLog, write_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 # meshcat's server module imports a pyzmq shim that pyzmq >= 17 deprecates.

@@ -6,9 +6,9 @@ Not a test module (no ``test_`` prefix): test_viz.py and test_browser.py import 
 from __future__ import annotations
 
 import numpy as np
-from furuta_pin.viz.trajectory import Trajectory
 
 from furuta_pin.model import FurutaModel
+from furuta_pin.viz.trajectory import Trajectory
 
 SWITCH_TIME = 0.8  # [s] the mode goes from swing_up to balance here
 
