@@ -1,0 +1,407 @@
+"""Benchmark: ``furuta_pin.identify`` on synthetic logs of two lengths, and the synthetic-case table.
+
+Logs: :func:`furuta_pin.identify.synthetic.generate` on the textbook rig (1600 and
+4000 counts/rev, 200 Hz), the true rig off the URDF by the tests' parameter errors,
+with asymmetric Coulomb arm friction and pendulum damping undeclared. Each length
+(default 30 s and 300 s) is identified through the CLI's code path (read the CSV,
+identify with the open-loop simulations, build the report):
+
+* wall and CPU time (minimum over ``--repeat``), and the time per sample;
+* peak traced memory (``tracemalloc``, a separate run) and the growth of the
+  process's peak resident set (``ru_maxrss``) over the run;
+* the growth ratios of time and memory between the longest and the shortest log,
+  against the ratio of their lengths (linear scaling gives the same ratio).
+
+Target (issue 6): a 30 s log finishes in under 20 s on 2 cores.
+
+``--table`` instead runs every synthetic case of ``tests/test_identify_effects.py``
+(12 s logs) and prints, per case, the effects found, the parameters true and
+recovered, ``R_before``, ``R_after``, the floor ``F`` (the clean twin's ``R_after``),
+and ``sim_rmse`` before and after; JSON to ``bench/results/identify_cases.json``.
+
+Run ``python bench/identify.py`` (JSON to ``bench/results/identify.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import resource
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+from typing import Any
+
+from _common import RESULTS, once_cpu, table, write_json
+
+TARGET_30S = 20.0  # [s] wall time of a 30 s log
+ERRORS = {
+    "pend_mass": 0.10,
+    "pend_com": -0.08,
+    "pend_inertia": 0.10,
+    "arm_inertia": -0.10,
+    "arm_length": 0.05,
+}
+BENCH_EFFECTS = {"coulomb_arm": {"tau_pos": 0.004, "tau_neg": 0.006}, "viscous_pendulum": {"b": 2e-5}}
+
+
+def _identify_file(path: Path, simulate: bool) -> dict[str, Any]:
+    """The CLI's work on one CSV: read, identify, report (no printing, no plots)."""
+    from furuta_pin import get_rig, load_model
+    from furuta_pin.identify.data import read_log
+    from furuta_pin.identify.pipeline import IdentifyConfig, identify
+    from furuta_pin.identify.report import to_dict
+
+    rig = get_rig("hernandez_guzman")
+    log = read_log(path)
+    return to_dict(identify(log, load_model(rig), rig, IdentifyConfig(simulate=simulate)))
+
+
+def _peak_traced(fn: Any) -> float:
+    """Peak memory traced by ``tracemalloc`` during ``fn()`` [MiB]."""
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+
+
+def _maxrss_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def bench_lengths(durations: list[float], repeat: int, workdir: Path) -> dict[str, Any]:
+    """Time and memory of the identification for each log length."""
+    from furuta_pin.identify.data import write_log
+    from furuta_pin.identify.synthetic import SyntheticSpec, generate
+
+    rows = []
+    for duration in durations:
+        t0 = time.perf_counter()
+        log = generate(SyntheticSpec(duration=duration, effects=BENCH_EFFECTS, param_errors=ERRORS, seed=5))
+        t_gen = time.perf_counter() - t0
+        path = write_log(log, workdir / f"log_{duration:g}s.csv")
+        rss0 = _maxrss_mib()
+        report: dict[str, Any] = {}
+
+        def run(path: Path = path, report: dict[str, Any] = report) -> None:
+            report.update(_identify_file(path, simulate=True))
+
+        wall, cpu = once_cpu(run, repeat)
+        rss_growth = _maxrss_mib() - rss0
+        wall_nosim, _ = once_cpu(lambda path=path: _identify_file(path, simulate=False), 1)
+        traced = _peak_traced(lambda path=path: _identify_file(path, simulate=True))
+        rows.append(
+            {
+                "duration_s": duration,
+                "samples": log.n,
+                "generate_s": t_gen,
+                "wall_s": wall,
+                "cpu_s": cpu,
+                "wall_no_sim_s": wall_nosim,
+                "us_per_sample": 1e6 * wall / log.n,
+                "peak_traced_mib": traced,
+                "maxrss_growth_mib": rss_growth,
+                "effects_found": [e["name"] for e in report["effects"]],
+            }
+        )
+    lo, hi = rows[0], rows[-1]
+    length_ratio = hi["samples"] / lo["samples"]
+    out: dict[str, Any] = {
+        "runs": rows,
+        "length_ratio": length_ratio,
+        "time_ratio": hi["wall_s"] / lo["wall_s"],
+        "time_per_sample_ratio": hi["us_per_sample"] / lo["us_per_sample"],
+        "cpu_per_sample_ratio": (hi["cpu_s"] / hi["samples"]) / (lo["cpu_s"] / lo["samples"]),
+        "memory_ratio": hi["peak_traced_mib"] / lo["peak_traced_mib"],
+    }
+    first30 = next((r for r in rows if math.isclose(r["duration_s"], 30.0)), None)
+    if first30 is not None:
+        out["target_30s_wall_s"] = TARGET_30S
+        out["meets_30s_target"] = first30["wall_s"] < TARGET_30S
+    return out
+
+
+def case_table() -> dict[str, Any]:
+    """Every synthetic case of the tests: effects, parameters true and recovered, errors before and after."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    out: dict[str, Any] = {}
+    for name in [*cases.CASES, "ripple"]:
+        report = cases._run(name)
+        true = {} if name == "ripple" else cases.CASES[name]
+        out[name] = {
+            "true": true
+            if name != "ripple"
+            else {"torque_ripple (outside the library)": dict(zip(("amplitude", "harmonic"), cases.RIPPLE))},
+            "found": {e["name"]: e["params"] for e in report["effects"]},
+            "R_before": cases._R(report["error_before"]),
+            "R_after": cases._R(report["error_after"]),
+            "sim_before": [report["error_before"]["sim_rmse_arm"], report["error_before"]["sim_rmse_pend"]],
+            "sim_after": [report["error_after"]["sim_rmse_arm"], report["error_after"]["sim_rmse_pend"]],
+            "unexplained": report["residual"]["unexplained"],
+            "tau_rms": report["tau_rms"],
+            "scale": report["fitted_params"]["scale"],
+        }
+    floor = out["clean"]["R_after"]
+    for row in out.values():
+        row["F"] = floor
+        gap = row["R_before"] - floor
+        row["explained_fraction"] = (row["R_before"] - row["R_after"]) / gap if gap > 0 else None
+    return out
+
+
+def naive_floor(cutoffs: tuple[float, ...] = (4.0, 8.0, 15.0, 25.0)) -> dict[str, dict[str, float]]:
+    """The floor of the textbook approach on the clean log: smooth, differentiate twice, RNEA.
+
+    The angles and the torque are smoothed by the same zero-phase 4th-order Butterworth
+    at each cutoff, the angles differentiated twice (central differences), and the
+    needed torque is RNEA of the *true* rig (the best case: no parameter error).
+    Returns, per cutoff, ``R / tau_rms`` on the held-out 30 % of the samples as is
+    (``*_unfiltered``) and after the residual filter ``F`` of the regression (3 Hz,
+    ``*_filtered``; 0.5 s dropped at the ends), with the torque as logged (``held``,
+    ``tau[k]`` held over the interval after ``t_k``) or centred on the samples
+    (``centred``, the mean of the two holds around ``t_k``) [-].
+    """
+    import numpy as np
+    from scipy import signal
+
+    from furuta_pin import load_model
+    from furuta_pin.identify.regression import RegressionConfig
+    from furuta_pin.identify.synthetic import SyntheticSpec, generate, true_rig
+
+    spec = SyntheticSpec(duration=12.0, param_errors=ERRORS)
+    log = generate(spec)
+    model = load_model(true_rig(spec))
+    ts, fs = log.ts, 1.0 / log.ts
+    split = int(round(0.7 * log.n))
+    tau_rms = float(np.sqrt(np.mean(log.tau**2)))
+    cfg = RegressionConfig()
+    out_filter = signal.butter(cfg.filter_order, cfg.cutoff, fs=fs, output="sos")
+    edge = int(round(cfg.edge_seconds() / ts))
+
+    def rel(r: np.ndarray) -> float:
+        return float(np.hypot(*np.sqrt(np.mean(r**2, axis=0)))) / tau_rms
+
+    out = {}
+    for fc in cutoffs:
+        sos = signal.butter(4, fc, fs=fs, output="sos")
+        q = signal.sosfiltfilt(sos, log.q, axis=0)
+        v = np.gradient(q, ts, axis=0)
+        a = np.gradient(v, ts, axis=0)
+        need = np.array([model.rnea(q[k], v[k], a[k]) for k in range(split, log.n)])
+        # the held command as logged, and centred on the samples (mean of the two holds around t_k)
+        centred = np.concatenate(([log.tau[0]], 0.5 * (log.tau[1:] + log.tau[:-1])))
+        row = {}
+        for label, tau_raw in (("held", log.tau), ("centred", centred)):
+            tau = signal.sosfiltfilt(sos, tau_raw)[split:]
+            r = np.column_stack((tau - need[:, 0], -need[:, 1]))
+            rf = signal.sosfiltfilt(out_filter, r, axis=0)[edge:-edge]
+            row[f"{label}_unfiltered"] = rel(r)
+            row[f"{label}_filtered"] = rel(rf)
+        out[f"{fc:g} Hz"] = row
+    return out
+
+
+def friction_seeds(seeds: list[int]) -> dict[str, Any]:
+    """The friction cases of the tests (and their clean twin) with other excitation seeds.
+
+    Returns, per seed and case, the effects found, their parameters, ``R_before``,
+    ``R_after`` and the explained fraction ``(R_before - R_after) / (R_before - F)``.
+    """
+    from furuta_pin import get_rig, load_model
+    from furuta_pin.identify.pipeline import IdentifyConfig, identify
+    from furuta_pin.identify.synthetic import SyntheticSpec, generate
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    rig = get_rig("hernandez_guzman")
+    out: dict[str, Any] = {}
+    for seed in seeds:
+        row: dict[str, Any] = {}
+        for name in ("clean", "coulomb_arm", "lugre_arm"):
+            spec = SyntheticSpec(duration=12.0, effects=cases.CASES[name], param_errors=ERRORS, seed=seed)
+            ident = identify(generate(spec), load_model(rig), rig, IdentifyConfig(simulate=False))
+            row[name] = {
+                "found": {a.effect.name: p for a, p in zip(ident.final.active, ident.final.params)},
+                "R_before": ident.nominal.combined_holdout(),
+                "R_after": ident.final.combined_holdout(),
+            }
+        floor = row["clean"]["R_after"]
+        for r in row.values():
+            r["explained_fraction"] = (r["R_before"] - r["R_after"]) / (r["R_before"] - floor)
+        out[str(seed)] = row
+    return out
+
+
+def _print_naive(naive: dict[str, dict[str, float]]) -> None:
+    print("smoothed + twice differentiated + RNEA of the true rig, R / tau_rms [%]:")
+    rows = [
+        [
+            k,
+            *(
+                100 * v[c]
+                for c in ("held_unfiltered", "held_filtered", "centred_unfiltered", "centred_filtered")
+            ),
+        ]
+        for k, v in naive.items()
+    ]
+    print(table(["smoother", "held", "held, 3 Hz", "centred", "centred, 3 Hz"], rows))
+
+
+def _fmt_params(params: dict[str, Any]) -> str:
+    parts = []
+    for eff, p in params.items():
+        inner = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in p.items())
+        parts.append(f"{eff}({inner})")
+    return "; ".join(parts) or "-"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark (or the case table), print it, write the JSON; returns the exit status."""
+    parser = argparse.ArgumentParser(prog="bench/identify.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--durations", default="30,300", help="log lengths [s], comma-separated (default 30,300)"
+    )
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="timed runs per length, minimum taken (default 1)"
+    )
+    parser.add_argument("--table", action="store_true", help="run the synthetic test cases instead")
+    parser.add_argument(
+        "--naive", action="store_true", help="only the floor of smoothing + double differentiation"
+    )
+    parser.add_argument(
+        "--seeds", default=None, help="the friction cases with these excitation seeds, e.g. 0,1,2,3"
+    )
+    parser.add_argument("--json", type=Path, default=None, help="output JSON path")
+    args = parser.parse_args(argv)
+    try:
+        durations = [float(v) for v in args.durations.split(",")]
+    except ValueError:
+        durations = []
+    if len(durations) < 2 or not all(math.isfinite(d) and d >= 8.0 for d in durations):
+        print(
+            f"error: --durations must be two or more lengths >= 8 s, got {args.durations!r}", file=sys.stderr
+        )
+        return 2
+    if args.repeat < 1:
+        print(f"error: --repeat must be >= 1, got {args.repeat}", file=sys.stderr)
+        return 2
+    if args.seeds is not None:
+        try:
+            seeds = [int(v) for v in args.seeds.split(",")]
+        except ValueError:
+            print(f"error: --seeds must be comma-separated integers, got {args.seeds!r}", file=sys.stderr)
+            return 2
+        result = friction_seeds(seeds)
+        rows = [
+            [seed, name, _fmt_params(r["found"]), r["R_before"], r["R_after"], r["explained_fraction"]]
+            for seed, row in result.items()
+            for name, r in row.items()
+        ]
+        print(table(["seed", "case", "found", "R_before", "R_after", "explained"], rows))
+        path = write_json(args.json or RESULTS / "identify_seeds.json", {"seeds": result})
+        print(f"wrote {path}")
+        return 0
+    if args.naive:
+        _print_naive(naive_floor())
+        return 0
+    if args.table:
+        result = case_table()
+        rows = [
+            [
+                name,
+                _fmt_params(r["found"]),
+                r["R_before"],
+                r["R_after"],
+                r["F"],
+                r["sim_before"][0],
+                r["sim_after"][0],
+                r["sim_before"][1],
+                r["sim_after"][1],
+                r["unexplained"],
+            ]
+            for name, r in result.items()
+        ]
+        print(
+            table(
+                [
+                    "case",
+                    "found",
+                    "R_before",
+                    "R_after",
+                    "F",
+                    "sim_arm_b",
+                    "sim_arm_a",
+                    "sim_pend_b",
+                    "sim_pend_a",
+                    "unexplained",
+                ],
+                rows,
+            )
+        )
+        naive = naive_floor()
+        floor = result["clean"]["F"] / result["clean"]["tau_rms"]
+        print(f"floor F / tau_rms of the momentum regression: {100 * floor:.3g} %")
+        print(
+            "smoothed + twice differentiated + RNEA of the true rig, R / tau_rms (unfiltered, 3 Hz filtered):"
+        )
+        for k, v in naive.items():
+            print(f"  smoother {k}: {100 * v['unfiltered']:.3g} %, {100 * v['filtered']:.3g} %")
+        path = write_json(
+            args.json or RESULTS / "identify_cases.json",
+            {"cases": result, "floor_relative": floor, "naive_floor_relative": naive},
+        )
+        print(f"wrote {path}")
+        return 0
+    with tempfile.TemporaryDirectory() as tmp:
+        result = bench_lengths(sorted(durations), args.repeat, Path(tmp))
+    rows = [
+        [
+            r["duration_s"],
+            r["samples"],
+            r["wall_s"],
+            r["cpu_s"],
+            r["wall_no_sim_s"],
+            r["us_per_sample"],
+            r["peak_traced_mib"],
+            r["maxrss_growth_mib"],
+            ",".join(r["effects_found"]),
+        ]
+        for r in result["runs"]
+    ]
+    print(
+        table(
+            [
+                "log [s]",
+                "samples",
+                "wall [s]",
+                "cpu [s]",
+                "no-sim [s]",
+                "us/sample",
+                "traced [MiB]",
+                "rss growth [MiB]",
+                "found",
+            ],
+            rows,
+        )
+    )
+    print(
+        f"length ratio {result['length_ratio']:.3g}: time ratio {result['time_ratio']:.3g} "
+        f"(per sample {result['time_per_sample_ratio']:.3g}; CPU time per sample "
+        f"{result['cpu_per_sample_ratio']:.3g}), traced-memory ratio {result['memory_ratio']:.3g}"
+    )
+    if "meets_30s_target" in result:
+        print(f"30 s log under {TARGET_30S:g} s: {result['meets_30s_target']}")
+    path = write_json(args.json or RESULTS / "identify.json", result)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

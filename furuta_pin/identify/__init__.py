@@ -1,0 +1,1 @@
+"""Identification from measured logs (see docs/identification.md)."""

@@ -1,0 +1,238 @@
+"""The canonical measured log: its CSV file, loading and validation.
+
+The log is CSV with a header row. Required columns:
+
+* ``t`` [s]: strictly increasing, uniformly sampled within 1 %;
+* ``theta_arm``, ``theta_pend`` [rad]: the URDF's joint positions, ``theta_pend = 0`` upright;
+* ``tau`` [N m]: the commanded arm torque; ``tau[k]`` is commanded at ``t[k]`` and held
+  until ``t[k+1]`` (zero-order hold).
+
+Optional columns: ``voltage`` [V], ``current`` [A], ``dtheta_arm`` and ``dtheta_pend``
+[rad/s] (measured velocities). Any other column is ignored and listed in the report.
+Lines starting with ``#`` before the header are comments.
+
+:func:`read_log` never modifies the file. Every rejection raises
+:class:`~furuta_pin.errors.DataError` with a one-line message naming the file, the
+column and the data row (row 1 is the first line after the header).
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataError
+
+__all__ = [
+    "MIN_DURATION",
+    "MIN_SAMPLES",
+    "OPTIONAL",
+    "REQUIRED",
+    "MeasuredLog",
+    "read_log",
+    "write_log",
+]
+
+logger = logging.getLogger(__name__)
+
+REQUIRED: tuple[str, ...] = ("t", "theta_arm", "theta_pend", "tau")
+OPTIONAL: tuple[str, ...] = ("voltage", "current", "dtheta_arm", "dtheta_pend")
+MIN_DURATION = 5.0  # [s]
+MIN_SAMPLES = 500  # [-]
+UNIFORM_TOL = 0.01  # [-] largest relative deviation of a sample interval from the median
+DEGREE_RANGE = 100.0  # [rad] an angle range above this looks like degrees
+
+
+@dataclass(frozen=True)
+class MeasuredLog:
+    """A validated measured log (arrays of equal length N).
+
+    Attributes:
+        t: sample times [s].
+        theta_arm: arm angle [rad].
+        theta_pend: pendulum angle, 0 upright [rad].
+        tau: commanded arm torque, held from ``t[k]`` to ``t[k+1]`` [N m].
+        voltage: commanded motor voltage [V], or None.
+        current: motor current [A], or None.
+        dtheta_arm: measured arm rate [rad/s], or None.
+        dtheta_pend: measured pendulum rate [rad/s], or None.
+        ignored_columns: columns of the file that were not used.
+        source: where the log came from (a path or a label).
+
+    Raises:
+        DataError: see :func:`validate`.
+    """
+
+    t: np.ndarray  # [s]
+    theta_arm: np.ndarray  # [rad]
+    theta_pend: np.ndarray  # [rad]
+    tau: np.ndarray  # [N m]
+    voltage: np.ndarray | None = None  # [V]
+    current: np.ndarray | None = None  # [A]
+    dtheta_arm: np.ndarray | None = None  # [rad/s]
+    dtheta_pend: np.ndarray | None = None  # [rad/s]
+    ignored_columns: tuple[str, ...] = field(default=())
+    source: str = "<memory>"
+
+    def __post_init__(self) -> None:
+        for name in ("t", "theta_arm", "theta_pend", "tau", *OPTIONAL):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, np.asarray(value, dtype=float).reshape(-1))
+        validate(self)
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.size)
+
+    @property
+    def ts(self) -> float:
+        """The sample period, the median interval [s]."""
+        return float(np.median(np.diff(self.t)))
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]`` [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def q(self) -> np.ndarray:
+        """The angles ``(theta_arm, theta_pend)``, shape (N, 2) [rad]."""
+        return np.column_stack((self.theta_arm, self.theta_pend))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The present columns, canonical order."""
+        out = {name: getattr(self, name) for name in REQUIRED}
+        for name in OPTIONAL:
+            if getattr(self, name) is not None:
+                out[name] = getattr(self, name)
+        return out
+
+
+def validate(log: MeasuredLog) -> None:
+    """Check a log; raise :class:`DataError` naming the column and row of the first problem.
+
+    Checks: equal lengths, finite values, at least :data:`MIN_SAMPLES` samples and
+    :data:`MIN_DURATION` seconds, strictly increasing time uniform within 1 %, and angles
+    in radians (no jump above pi between samples, range at most 100).
+    """
+    src = log.source
+    n = log.t.size
+    for name, value in log.columns().items():
+        if value.size != n:
+            raise DataError(f"{src}: column '{name}' has {value.size} values; expected {n} (as 't')")
+        bad = np.flatnonzero(~np.isfinite(value))
+        if bad.size:
+            raise DataError(
+                f"{src}: column '{name}' row {bad[0] + 1}: expected a finite number, got {value[bad[0]]}"
+            )
+    if n < MIN_SAMPLES:
+        raise DataError(f"{src}: {n} samples; expected at least {MIN_SAMPLES}")
+    dt = np.diff(log.t)
+    nonpos = np.flatnonzero(dt <= 0)
+    if nonpos.size:
+        k = int(nonpos[0]) + 2
+        raise DataError(
+            f"{src}: column 't' row {k}: time does not increase (t = {log.t[k - 1]:g} s after {log.t[k - 2]:g} s)"
+        )
+    duration = float(log.t[-1] - log.t[0])
+    if duration < MIN_DURATION:
+        raise DataError(f"{src}: the log lasts {duration:.3g} s; expected at least {MIN_DURATION:g} s")
+    med = float(np.median(dt))
+    dev = np.abs(dt - med) / med
+    irregular = np.flatnonzero(dev > UNIFORM_TOL)
+    if irregular.size:
+        k = int(irregular[0]) + 2
+        raise DataError(
+            f"{src}: column 't' row {k}: interval {dt[k - 2]:.6g} s differs from the median {med:.6g} s by "
+            f"{100 * dev[k - 2]:.3g} %; expected uniform sampling within 1 % (resample with python -m furuta_pin.io)"
+        )
+    for name in ("theta_arm", "theta_pend"):
+        value = getattr(log, name)
+        jumps = np.flatnonzero(np.abs(np.diff(value)) > math.pi)
+        if jumps.size:
+            k = int(jumps[0]) + 2
+            raise DataError(
+                f"{src}: column '{name}' row {k}: jump of {abs(value[k - 1] - value[k - 2]):.4g} between samples "
+                "(above pi); expected unwrapped radians, not degrees"
+            )
+        span = float(np.max(value) - np.min(value))
+        if span > DEGREE_RANGE:
+            raise DataError(
+                f"{src}: column '{name}' spans {span:.4g}; expected radians (a range above {DEGREE_RANGE:g} "
+                "looks like degrees)"
+            )
+
+
+def read_log(path: str | Path) -> MeasuredLog:
+    """Read and validate the canonical CSV log (the file is only read).
+
+    Raises:
+        DataError: unreadable file, missing column, a non-numeric or NaN value, or any
+            check of :func:`validate`; the message names the file, column and row.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"{path}: cannot read the log ({exc.__class__.__name__}: {exc})") from None
+    lines = [line for line in text.splitlines() if not line.startswith("#")]
+    rows = list(csv.reader(lines))
+    if not rows:
+        raise DataError(f"{path}: empty file; expected a header with the columns {', '.join(REQUIRED)}")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise DataError(
+            f"{path}: missing column(s) {', '.join(missing)}; expected a header with {', '.join(REQUIRED)}"
+        )
+    if len(set(header)) != len(header):
+        dup = sorted({h for h in header if header.count(h) > 1})
+        raise DataError(f"{path}: duplicate column(s) {', '.join(dup)} in the header")
+    used = [c for c in (*REQUIRED, *OPTIONAL) if c in header]
+    ignored = tuple(h for h in header if h not in used)
+    idx = {name: header.index(name) for name in used}
+    data = [r for r in rows[1:] if any(cell.strip() for cell in r)]
+    cols = {name: np.empty(len(data)) for name in used}
+    for k, row in enumerate(data, start=1):
+        if len(row) != len(header):
+            raise DataError(
+                f"{path}: row {k} has {len(row)} fields; expected {len(header)} ({', '.join(header)})"
+            )
+        for name in used:
+            cell = row[idx[name]]
+            try:
+                value = float(cell)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                raise DataError(
+                    f"{path}: column '{name}' row {k}: expected a finite number, got {cell.strip()!r}"
+                )
+            cols[name][k - 1] = value
+    if ignored:
+        logger.info("%s: ignoring column(s) %s", path, ", ".join(ignored))
+    return MeasuredLog(**cols, ignored_columns=ignored, source=str(path))  # type: ignore[arg-type]
+
+
+def write_log(log: MeasuredLog, path: str | Path, comments: dict[str, str] | None = None) -> Path:
+    """Write ``log`` as the canonical CSV (present columns only); returns the path."""
+    path = Path(path)
+    cols = log.columns()
+    names = list(cols)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        for key, value in (comments or {}).items():
+            fh.write(f"# {key}={value}\n")
+        writer = csv.writer(fh)
+        writer.writerow(names)
+        stacked = np.column_stack([cols[n] for n in names])
+        for row in stacked:
+            writer.writerow([f"{row[0]:.9g}", *(f"{v:.10g}" for v in row[1:])])
+    logger.info("wrote %d samples to %s", log.n, path)
+    return path

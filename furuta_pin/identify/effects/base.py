@@ -1,0 +1,248 @@
+"""The interface of an effect: its torque model, parameters, regressor and simulation component.
+
+An effect adds generalised torques ``e(t) = (e_arm, e_pend)`` [N m] to the rigid-body
+balance, or changes what is measured (an encoder offset) or the gravity direction
+(a tilted base). For the regression (:mod:`furuta_pin.identify.regression`) it
+provides, for given *nonlinear* settings (a delay, a time constant, a Stribeck
+velocity...), a :class:`Design`: the interval means of its torque per unit of each
+*linear* coefficient, plus a fixed part,
+
+    e_k = offset_k + columns_k @ coeffs,
+
+so that the joint fit stays a linear least-squares problem; the nonlinear settings
+are searched over :meth:`Effect.candidates` and refined by :meth:`Effect.refine`.
+For the open-loop simulations it provides a
+:class:`furuta_pin.simulator.PlantComponent`.
+
+Adding an effect is one file in this package that defines a subclass of
+:class:`Effect` and an instance ``EFFECT``; :mod:`furuta_pin.identify.effects`
+finds it.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ...model import FurutaModel
+    from ...rig import Rig
+    from ...simulator import PlantComponent
+    from ..base_params import BaseParameters
+    from ..momentum import MomentumRegressor
+    from ..regression import Prepared
+
+__all__ = ["Design", "Effect", "EffectContext", "SimContext"]
+
+Settings = dict[str, float]
+
+
+@dataclass
+class EffectContext:
+    """What an effect may look at to build its regressor.
+
+    Attributes:
+        prepared: the smoothed states and interval data of the log.
+        bp: the base parameters.
+        regressor: the momentum regressors.
+        model: the nominal model.
+        rig: the nominal rig, if known (motor constants).
+        phi_b: interval regressor of the base parameters, (n, 2, nb).
+        cache: scratch space shared by effects (e.g. tilted-gravity columns).
+    """
+
+    prepared: Prepared
+    bp: BaseParameters
+    regressor: MomentumRegressor
+    model: FurutaModel
+    rig: Rig | None
+    phi_b: np.ndarray
+    cache: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of hold intervals."""
+        return self.prepared.n
+
+    def arm(self, x: np.ndarray) -> np.ndarray:
+        """An arm-only interval torque column (n,) -> (n, 2)."""
+        out = np.zeros((x.shape[0], 2))
+        out[:, 0] = x
+        return out
+
+
+@dataclass
+class SimContext:
+    """What a simulation component may need.
+
+    Attributes:
+        model: the model being simulated (fitted parameters).
+        tau: the logged command per sample, (N,) [N m].
+        ts: sample period [s].
+        start: the sample index where the current window starts.
+    """
+
+    model: FurutaModel
+    tau: np.ndarray
+    ts: float
+    start: int = 0
+
+
+@dataclass
+class Design:
+    """An effect's regressor for fixed nonlinear settings.
+
+    Attributes:
+        columns: interval torque per unit coefficient, (n, 2, k) [N m per unit].
+        offset: the fixed part of the interval torque, (n, 2) [N m], or None.
+        names: the coefficient names, length k.
+        lower: lower bounds of the coefficients, (k,).
+        upper: upper bounds, (k,).
+    """
+
+    columns: np.ndarray
+    offset: np.ndarray | None
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def linear(
+        cls, columns: list[np.ndarray], names: tuple[str, ...], lower: Iterable[float] | None = None
+    ) -> Design:
+        """A design without fixed part; default bounds unbounded."""
+        cols = np.stack(columns, axis=2) if columns else np.zeros((0, 2, 0))
+        k = len(names)
+        lo = np.full(k, -np.inf) if lower is None else np.asarray(list(lower), dtype=float)
+        return cls(columns=cols, offset=None, names=names, lower=lo, upper=np.full(k, np.inf))
+
+
+class Effect(ABC):
+    """A physical effect the rigid-body model may lack.
+
+    Class attributes:
+        name: the machine name used in reports.
+        summary: one line: the torque or measurement model.
+        requires: log columns the effect needs (e.g. ``("voltage",)``).
+        anchors_scale: the effect is a torque gain; the fit then holds the inertia scale.
+        n_nonlinear: number of nonlinear settings (counted as parameters in the F-test).
+    """
+
+    name: ClassVar[str] = "effect"
+    summary: ClassVar[str] = ""
+    requires: ClassVar[tuple[str, ...]] = ()
+    anchors_scale: ClassVar[bool] = False
+    n_nonlinear: ClassVar[int] = 0
+
+    def available(self, ctx: EffectContext) -> bool:
+        """Whether the log has what the effect needs."""
+        return all(getattr(ctx.prepared.log, col) is not None for col in self.requires)
+
+    def candidates(self, ctx: EffectContext) -> list[Settings]:
+        """Nonlinear settings to try; ``[{}]`` for a linear effect."""
+        return [{}]
+
+    def refine(self, ctx: EffectContext, settings: Settings, cost: object) -> Settings:
+        """Locally improve the nonlinear settings; ``cost(settings) -> training RSS``."""
+        return settings
+
+    @abstractmethod
+    def design(self, ctx: EffectContext, settings: Settings) -> Design:
+        """The regressor for the nonlinear ``settings``."""
+
+    @abstractmethod
+    def params(self, coeffs: np.ndarray, settings: Settings) -> dict[str, float]:
+        """Physical parameters from the fitted coefficients and settings."""
+
+    def n_params(self, coeffs: np.ndarray) -> int:
+        """Parameters counted by the F-test: the linear coefficients and the nonlinear settings."""
+        return int(coeffs.size) + int(self.n_nonlinear)
+
+    def reaction_intervals(self, ctx: EffectContext) -> np.ndarray | None:
+        """Intervals where this effect's arm torque is a reaction (static friction), or None.
+
+        There the arm's torque is the one that holds the arm still, and the arm balance
+        carries no information about the effect (:meth:`furuta_pin.identify.fit.Fitter._rows`).
+        """
+        return None
+
+    def implausible(self, params: dict[str, float]) -> str | None:
+        """A reason why the parameters are not physical, or None."""
+        return None
+
+    def feature(self, ctx: EffectContext) -> np.ndarray:
+        """A signature for plots, per interval (n,): what the residual is plotted against."""
+        return ctx.prepared.interval_mean(ctx.prepared.v[:, 0])
+
+    def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent | None:
+        """The plant component that adds this effect in simulation (None if it is not a torque)."""
+        return None
+
+    def measurement_offset(self, params: dict[str, float]) -> np.ndarray:
+        """What is added to the true angles by the measurement, (2,) [rad]."""
+        return np.zeros(2)
+
+    def gravity_tilt(self, params: dict[str, float]) -> tuple[float, float] | None:
+        """Base-frame ``(x, y)`` components of the unit gravity direction, or None."""
+        return None
+
+
+STICK_RUN = 3  # [samples] a run of at least this many identical raw arm readings may hold a rest
+STICK_MARGIN = 2  # [samples] run ends excluded from the rest: the arm may still creep within the count there
+STICK_DILATION = 3  # [intervals] the stop and breakaway transitions around a rest
+
+
+def _run_position(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each sample: its distance to the nearer end of its run of identical values, and the run's length."""
+    n = x.size
+    change = np.flatnonzero(x[1:] != x[:-1]) + 1
+    starts = np.concatenate(([0], change))
+    ends = np.concatenate((change, [n]))  # exclusive
+    length = ends - starts
+    run = np.repeat(np.arange(starts.size), length)
+    k = np.arange(n)
+    dist = np.minimum(k - starts[run], ends[run] - 1 - k)
+    return dist, length[run]
+
+
+def rest_samples(prep: Prepared) -> np.ndarray:
+    """Samples where the arm is taken to be at rest.
+
+    A sample inside a run of at least :data:`STICK_RUN` identical raw arm readings and at
+    least :data:`STICK_MARGIN` samples from the run's ends: a creeping or reversing arm
+    also leaves short runs, and it moves within the count near their ends.
+    """
+    dist, length = _run_position(np.asarray(prep.log.theta_arm))
+    return np.flatnonzero((length >= STICK_RUN) & (dist >= STICK_MARGIN))
+
+
+def stuck_intervals(prep: Prepared) -> np.ndarray:
+    """Intervals where the arm's friction is the reaction (static friction is set-valued).
+
+    Those touching a rest sample (:func:`rest_samples`), widened by :data:`STICK_DILATION`
+    intervals on each side to cover the stop and the breakaway, where the rate from
+    quantised angles is least sure.
+    """
+    n = prep.n
+    rest = np.zeros(n + 1, dtype=bool)
+    rest[rest_samples(prep)] = True
+    touch = rest[1:] | rest[:-1]
+    if STICK_DILATION:
+        width = 2 * STICK_DILATION + 1
+        touch = np.convolve(touch.astype(float), np.ones(width), mode="same") > 0.5
+    return np.flatnonzero(touch)
+
+
+def tanh_sign(v: np.ndarray, eps: float) -> np.ndarray:
+    """A smooth sign, ``tanh(v / eps)``."""
+    return np.tanh(np.asarray(v) / eps)
+
+
+def finite_or(value: float, default: float) -> float:
+    """``value`` if finite, else ``default``."""
+    return value if math.isfinite(value) else default

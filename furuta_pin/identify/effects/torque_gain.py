@@ -1,0 +1,65 @@
+"""``torque_gain``: the actuator scale, ``applied = gain * tau`` (the textbook's empirical 5.8 factor).
+
+A torque gain and a common scale of all inertias give the same motion (the dynamics
+are homogeneous), so while this effect is in the model the fit holds the inertia
+scale at the URDF's (the pendulum's gravity moment ``m1 g l1``): the gain is
+relative to the URDF's inertias (:mod:`furuta_pin.identify.base_params`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...simulator import PlantComponent
+from .base import Design, Effect, EffectContext, SimContext
+
+__all__ = ["EFFECT", "TorqueGain", "TorqueGainComponent"]
+
+
+class TorqueGainComponent(PlantComponent):
+    """Adds ``(gain - 1) u`` to the commanded torque ``u``.
+
+    Args:
+        gain: actuator scale [-].
+    """
+
+    name = "torque_gain"
+
+    def __init__(self, gain: float) -> None:
+        self.gain = float(gain)
+
+    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
+        """``((gain - 1) u, 0)`` [N m]."""
+        return np.array([(self.gain - 1.0) * u, 0.0])
+
+
+class TorqueGain(Effect):
+    """Actuator scale; parameter ``gain`` [-] (coefficient ``gain - 1`` on the column ``tau``)."""
+
+    name = "torque_gain"
+    summary = "applied torque = gain * tau"
+    anchors_scale = True
+
+    def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
+        """One column, the commanded torque."""
+        return Design.linear([ctx.arm(ctx.prepared.tau)], ("gain_minus_1",), lower=[-0.99])
+
+    def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
+        """``{"gain": 1 + coefficient}``."""
+        return {"gain": 1.0 + float(coeffs[0])}
+
+    def implausible(self, params: dict[str, float]) -> str | None:
+        """A gain outside [0.05, 20] is not an actuator scale."""
+        g = params["gain"]
+        return None if 0.05 <= g <= 20.0 else f"gain {g:.3g} outside [0.05, 20]"
+
+    def feature(self, ctx: EffectContext) -> np.ndarray:
+        """The commanded torque."""
+        return ctx.prepared.tau
+
+    def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
+        """The gain on the command."""
+        return TorqueGainComponent(params["gain"])
+
+
+EFFECT = TorqueGain()

@@ -1,0 +1,39 @@
+"""``viscous_pendulum``: the pendulum bearing's viscous torque, ``e_pend = -b dtheta_pend`` (Acosta (2.27))."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...plant.friction import PendulumDamping
+from ...simulator import PlantComponent
+from .base import Design, Effect, EffectContext, SimContext
+
+__all__ = ["EFFECT", "ViscousPendulum"]
+
+
+class ViscousPendulum(Effect):
+    """Viscous pendulum damping; parameter ``b`` [N m s/rad] >= 0."""
+
+    name = "viscous_pendulum"
+    summary = "e_pend = -b dtheta_pend"
+
+    def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
+        """One column, ``(0, -dtheta_pend)``."""
+        col = np.zeros((ctx.n, 2))
+        col[:, 1] = -ctx.prepared.interval_mean(ctx.prepared.v[:, 1])
+        return Design.linear([col], ("b",), lower=[0.0])
+
+    def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
+        """``{"b": ...}`` [N m s/rad]."""
+        return {"b": float(coeffs[0])}
+
+    def feature(self, ctx: EffectContext) -> np.ndarray:
+        """The pendulum rate."""
+        return ctx.prepared.interval_mean(ctx.prepared.v[:, 1])
+
+    def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
+        """The friction module's :class:`~furuta_pin.plant.friction.PendulumDamping`."""
+        return PendulumDamping(max(params["b"], 0.0))
+
+
+EFFECT = ViscousPendulum()

@@ -1,0 +1,384 @@
+"""The joint fit: base parameters and effect coefficients by constrained linear least squares.
+
+Unknowns: ``dbeta = beta - beta_nominal`` (base parameters) and the linear
+coefficients ``c`` of the active effects (for fixed nonlinear settings). On the
+filtered training segment (rows: samples x joints, N m),
+
+    r = F[tau + sum_e offset_e] - F[Phi_b] beta_nominal - (F[Phi_b] dbeta - sum_e F[D_e] c_e),
+
+and ``||r||^2`` is minimised with:
+
+* the pendulum's lateral centre of mass held at the URDF's (``lateral_row @ dbeta = 0``),
+  so that an encoder offset is not absorbed (see :mod:`.base_params`);
+* the inertia scale ``s`` (pendulum gravity moment relative to the URDF's) held at 1
+  while a torque gain is active, and otherwise bounded to ``[1 / (1 + tol), 1 + tol]``
+  (``tol = scale_tolerance``): the URDF's scale is preferred where a gain and the
+  inertias cannot be told apart, and a gain is reported only when the scale error
+  would exceed what the URDF's uncertainty allows;
+* combinations of base parameters that this log does not excite (relative singular
+  value of the equilibrated regressor below ``rcond``) kept at the URDF's values;
+* the effects' bounds (friction >= 0, ...), by :func:`scipy.optimize.lsq_linear`.
+
+Sticking. Where an active friction effect declares the arm at rest
+(:meth:`Effect.reaction_intervals`), the arm's torque is the reaction that holds it,
+``tau - Phi0 beta``, with ``Phi0`` the interval regressor of the motion with the
+arm's rate set to zero at the rest samples. The arm row there becomes
+``(Phi0 - Phi) beta = 0``, on both segments, with no free parameter. Why not a free
+torque per stuck interval: the angle smoother spreads the stop over the
+neighbouring samples, and a free torque absorbs the spread momentum inside the
+stuck run but not its counterpart outside, which the filter then turns into a
+slow torque bump around every stop. With the reaction written from the
+momentum, the spread momentum telescopes: the residual's impulse over a stuck run
+is the error of the arm momentum at the run's two ends only, zero when they are
+truly at rest (:func:`.effects.base.rest_samples`).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from .effects.base import Design, Effect, EffectContext, rest_samples
+
+__all__ = ["Active", "FitResult", "Fitter"]
+
+logger = logging.getLogger(__name__)
+
+Settings = dict[str, float]
+DESIGN_CACHE = 64  # [-] most recent effect designs and filtered rows kept
+
+
+@dataclass
+class Active:
+    """An effect in the model with its nonlinear settings."""
+
+    effect: Effect
+    settings: Settings = field(default_factory=dict)
+
+    def key(self) -> tuple[str, tuple[tuple[str, float], ...]]:
+        """A hashable identity."""
+        return self.effect.name, tuple(sorted(self.settings.items()))
+
+
+@dataclass
+class FitResult:
+    """A fitted model.
+
+    Attributes:
+        active: the effects with their settings.
+        beta: base parameters, (nb,).
+        coeffs: linear coefficients per active effect.
+        params: physical parameters per active effect.
+        residual_train: filtered training residual, (m_train, 2) [N m].
+        residual_holdout: filtered held-out residual, (m_holdout, 2) [N m].
+        scale: inertia scale relative to the URDF [-].
+        unidentified: base-parameter combinations held at the URDF's values (unit vectors, (nb,)).
+    """
+
+    active: list[Active]
+    beta: np.ndarray
+    coeffs: list[np.ndarray]
+    params: list[dict[str, float]]
+    residual_train: np.ndarray
+    residual_holdout: np.ndarray
+    scale: float
+    unidentified: list[np.ndarray]
+
+    @property
+    def rss_train(self) -> float:
+        """Training residual sum of squares [N^2 m^2]."""
+        return float(np.sum(self.residual_train**2))
+
+    @property
+    def rss_holdout(self) -> float:
+        """Held-out residual sum of squares [N^2 m^2]."""
+        return float(np.sum(self.residual_holdout**2))
+
+    def rmse_holdout(self) -> tuple[float, float]:
+        """Held-out RMS residual of each joint (arm, pendulum) [N m]."""
+        r = self.residual_holdout
+        return float(np.sqrt(np.mean(r[:, 0] ** 2))), float(np.sqrt(np.mean(r[:, 1] ** 2)))
+
+    def combined_holdout(self) -> float:
+        """``R = sqrt(rmse_arm^2 + rmse_pend^2)`` on the held-out segment [N m]."""
+        a, p = self.rmse_holdout()
+        return float(np.hypot(a, p))
+
+    def params_of(self, name: str) -> dict[str, float] | None:
+        """Parameters of an active effect, or None."""
+        for a, p in zip(self.active, self.params):
+            if a.effect.name == name:
+                return p
+        return None
+
+
+def _null_space(C: np.ndarray, n: int) -> np.ndarray:
+    if C.shape[0] == 0:
+        return np.eye(n)
+    _, s, vt = np.linalg.svd(C)
+    rank = int(np.sum(s > 1e-12 * max(s.max(), 1e-300)))
+    return vt[rank:].T
+
+
+class Fitter:
+    """Fits models on one prepared log (filters and caches every design once).
+
+    Args:
+        ctx: the effect context (prepared log, base parameters...).
+        refit_inertia: refit the base parameters (False keeps the URDF's).
+        scale_tolerance: allowed relative inertia-scale error without a torque gain.
+        rcond: relative singular value below which a base-parameter combination is not identified.
+    """
+
+    def __init__(
+        self,
+        ctx: EffectContext,
+        refit_inertia: bool = True,
+        scale_tolerance: float = 0.25,
+        rcond: float = 1e-3,
+    ) -> None:
+        self.ctx = ctx
+        self.refit_inertia = refit_inertia
+        self.scale_tolerance = float(scale_tolerance)
+        self.rcond = float(rcond)
+        prep = ctx.prepared
+        self._phi = {s: prep.filtered(ctx.phi_b, s) for s in ("train", "holdout")}
+        u = ctx.arm(prep.tau)
+        self._u = {s: prep.filtered(u, s) for s in ("train", "holdout")}
+        self._cache: dict[object, tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None, object]] = {}
+        self._designs: OrderedDict[object, Any] = OrderedDict()
+        self.evaluations = 0
+
+    # ----------------------------------------------------------------- designs
+    def design(self, active: Active) -> Design:
+        """The (unfiltered) design of an effect at its settings (least-recently-used cache)."""
+        return self._lru(("design", active.key()), lambda: active.effect.design(self.ctx, active.settings))
+
+    def _lru(self, key: object, make: Callable[[], Any]) -> Any:
+        """``make()`` cached under ``key``, keeping the :data:`DESIGN_CACHE` most recent designs and rows.
+
+        The nonlinear searches evaluate many settings once each; a bounded cache keeps the
+        memory linear in the log's length, not in the number of evaluations.
+        """
+        if key in self._designs:
+            self._designs.move_to_end(key)
+            return self._designs[key]
+        value = make()
+        self._designs[key] = value
+        if len(self._designs) > DESIGN_CACHE:
+            self._designs.popitem(last=False)
+        return value
+
+    # --------------------------------------------------------------------- fit
+    def fit(self, active: list[Active]) -> FitResult:
+        """The least-squares fit of the base parameters and the coefficients of ``active``."""
+        self.evaluations += 1
+        bp = self.ctx.bp
+        designs = [self.design(a) for a in active]
+        ks = [d.columns.shape[2] for d in designs]
+        anchored = any(a.effect.anchors_scale for a in active)
+        lower = np.concatenate([d.lower for d in designs]) if designs else np.zeros(0)
+        upper = np.concatenate([d.upper for d in designs]) if designs else np.zeros(0)
+        react = self._reaction(active)
+        rkey = None if react is None else react.tobytes()
+        Ab, Ae, y = self._rows(active, react, rkey, "train")
+        g_nom = float(bp.gravity_row @ bp.nominal)
+        rows = [bp.lateral_row]
+        rhs = [0.0]
+        if anchored:
+            rows.append(bp.gravity_row)
+            rhs.append(0.0)
+        dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
+        s = 1.0 + float(bp.gravity_row @ dbeta) / g_nom
+        hi, lo = 1.0 + self.scale_tolerance, 1.0 / (1.0 + self.scale_tolerance)
+        if self.refit_inertia and not anchored and not lo <= s <= hi:
+            bound = hi if s > hi else lo
+            rows.append(bp.gravity_row)
+            rhs.append((bound - 1.0) * g_nom)
+            dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
+            s = bound
+        beta = bp.nominal + dbeta
+        res = {"train": (y - Ab @ dbeta - Ae @ c).reshape(-1, 2)}
+        A1, A2, yy = self._rows(active, react, rkey, "holdout")
+        res["holdout"] = (yy - A1 @ dbeta - A2 @ c).reshape(-1, 2)
+        coeffs, params = [], []
+        i = 0
+        for a, k in zip(active, ks):
+            ci = c[i : i + k]
+            i += k
+            coeffs.append(ci)
+            params.append(a.effect.params(ci, a.settings))
+        return FitResult(
+            active=list(active),
+            beta=beta,
+            coeffs=coeffs,
+            params=params,
+            residual_train=res["train"],
+            residual_holdout=res["holdout"],
+            scale=s,
+            unidentified=unident,
+        )
+
+    def _rows(
+        self, active: list[Active], react: np.ndarray | None, rkey: bytes | None, seg: str
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Filtered least-squares rows of one segment: ``(A_base, A_effects, y)`` (blocks cached).
+
+        Without reaction intervals these are the filtered regressor, effect columns and
+        torque. In the reaction intervals the arm's friction is the reaction (static
+        friction is set-valued): every arm torque there is replaced by the one that
+        holds the arm still, ``tau - Phi0 beta - effects`` with ``Phi0`` the interval
+        regressor of the motion with the arm's rate set to zero at the stuck samples
+        (:meth:`_stuck_regressor`). The arm row of those intervals then reads
+        ``(Phi0 - Phi) beta`` with no torque and no effect: the smoothing leaks some arm
+        motion into the stuck samples, and the filter sees that leak balanced by its
+        counterpart outside them instead of a torque impulse.
+        """
+        bp = self.ctx.bp
+        nb = bp.nb
+        prep = self.ctx.prepared
+        bkey = ("base", rkey, seg)
+        if bkey not in self._cache:
+            if react is None:
+                phi, u = self._phi[seg], self._u[seg]
+            else:
+                phi_raw = self.ctx.phi_b.copy()
+                phi_raw[react, 0, :] -= self._stuck_regressor(react, rkey)[react, 0, :]
+                u_raw = self.ctx.arm(prep.tau)
+                u_raw[react, 0] = 0.0
+                phi, u = prep.filtered(phi_raw, seg), prep.filtered(u_raw, seg)
+            y = (u - np.einsum("mij,j->mi", phi, bp.nominal)).reshape(-1)
+            self._cache[bkey] = (phi.reshape(-1, nb), y, None)  # type: ignore[assignment]
+        Ab, y, _ = self._cache[bkey]
+        y = y.copy()  # type: ignore[union-attr]
+        parts = []
+        for a in active:
+            E, o = self._lru(("rows", a.key(), rkey, seg), lambda a=a: self._effect_rows(a, react, seg))
+            parts.append(E)
+            if o is not None:
+                y = y + o
+        Ae = np.hstack(parts) if parts else np.zeros((y.size, 0))
+        return Ab, Ae, y  # type: ignore[return-value]
+
+    def _effect_rows(
+        self, active: Active, react: np.ndarray | None, seg: str
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """An effect's filtered columns (negated) and fixed part on one segment, zero in the reaction intervals."""
+        prep = self.ctx.prepared
+        d = self.design(active)
+        cols, off = d.columns, d.offset
+        if react is not None:
+            cols = cols.copy()
+            cols[react, 0, :] = 0.0
+            if off is not None:
+                off = off.copy()
+                off[react, 0] = 0.0
+        fc = prep.filtered(cols, seg)
+        E = -fc.reshape(fc.shape[0] * 2, fc.shape[2])
+        return E, None if off is None else prep.filtered(off, seg).reshape(-1)
+
+    def _reaction(self, active: list[Active]) -> np.ndarray | None:
+        idx = [a.effect.reaction_intervals(self.ctx) for a in active]
+        idx = [i for i in idx if i is not None]
+        return np.unique(np.concatenate(idx)) if idx else None
+
+    def _stuck_regressor(self, react: np.ndarray, rkey: bytes | None) -> np.ndarray:
+        """Interval regressor of the base parameters with the arm's rate zero at the stuck samples, (n, 2, nb)."""
+        key = ("stuck", rkey)
+        if key not in self._cache:
+            prep, reg = self.ctx.prepared, self.ctx.regressor
+            in_react = np.zeros(prep.n + 1, dtype=bool)
+            in_react[react] = True
+            in_react[react + 1] = True
+            rest = rest_samples(prep)
+            v0 = prep.v.copy()
+            v0[rest[in_react[rest]], 0] = 0.0
+            P = reg.momentum(prep.q, v0)
+            H = reg.lagrangian_force(prep.q, v0)
+            phi0 = (P[1:] - P[:-1]) / prep.ts - 0.5 * (H[1:] + H[:-1])
+            self._cache[key] = (phi0[:, :, self.ctx.bp.index], None, None)  # type: ignore[assignment]
+        return self._cache[key][0]  # type: ignore[return-value]
+
+    def _solve(
+        self,
+        Ab: np.ndarray,
+        Ae: np.ndarray,
+        y: np.ndarray,
+        C: np.ndarray,
+        d: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        rkey: bytes | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        d0, W, unident = self._subspace(Ab, C, d, rkey)
+        return self._bounded(Ab, Ae, y, d0, W, lower, upper, unident)
+
+    def _subspace(
+        self, Ab: np.ndarray, C: np.ndarray, d: np.ndarray, rkey: bytes | None
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """Particular solution of the constraints and the identified directions (cached)."""
+        key = ("subspace", rkey, C.tobytes(), d.tobytes())
+        if key in self._cache:
+            return self._cache[key]  # type: ignore[return-value]
+        nb = Ab.shape[1]
+        unident: list[np.ndarray] = []
+        if self.refit_inertia:
+            d0 = np.linalg.lstsq(C, d, rcond=None)[0] if C.shape[0] else np.zeros(nb)
+            N = _null_space(C, nb)
+            B = Ab @ N
+            norms = np.linalg.norm(B, axis=0)
+            norms[norms == 0] = 1.0
+            _, s, vt = np.linalg.svd(B / norms, full_matrices=False)
+            keep = s > self.rcond * s[0] if s.size else np.zeros(0, bool)
+            V = (vt.T / norms[:, None])[:, keep] if s.size else np.zeros((N.shape[1], 0))
+            W = N @ V
+            for j in np.flatnonzero(~keep):
+                w = N @ (vt[j] / norms)
+                unident.append(w / np.linalg.norm(w))
+        else:
+            d0 = np.zeros(nb)
+            W = np.zeros((nb, 0))
+        self._cache[key] = (d0, W, unident)  # type: ignore[assignment]
+        return d0, W, unident
+
+    def _bounded(
+        self,
+        Ab: np.ndarray,
+        Ae: np.ndarray,
+        y: np.ndarray,
+        d0: np.ndarray,
+        W: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        unident: list[np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        yy = y - Ab @ d0
+        A = np.hstack((Ab @ W, Ae))
+        nw = W.shape[1]
+        if A.shape[1] == 0:
+            return d0, np.zeros(0), unident
+        cn = np.linalg.norm(A, axis=0)
+        cn[cn == 0] = 1.0
+        lo = np.concatenate((np.full(nw, -np.inf), lower)) * cn
+        hi = np.concatenate((np.full(nw, np.inf), upper)) * cn
+        # the small normal-equation form: ||A x - y||^2 = ||R x - z||^2 + const, R^T R = A^T A
+        An = A / cn
+        G = An.T @ An
+        b = An.T @ yy
+        try:
+            R = np.linalg.cholesky(G + 1e-13 * np.trace(G) * np.eye(G.shape[0])).T
+        except np.linalg.LinAlgError:
+            R = np.linalg.qr(An, mode="r")
+        z = np.linalg.solve(R.T, b)
+        if np.all(np.isinf(lo)) and np.all(np.isinf(hi)):
+            x = np.linalg.solve(R, z)
+        else:
+            x = lsq_linear(R, z, bounds=(lo, hi), method="bvls").x
+        x = x / cn
+        return d0 + W @ x[:nw], x[nw:], unident

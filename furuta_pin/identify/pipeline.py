@@ -1,0 +1,181 @@
+"""The identification, end to end: validate, regress, refit, select, refit jointly, simulate.
+
+:func:`identify` runs the issue's method on a :class:`~.data.MeasuredLog` and a
+model, and returns an :class:`Identification` holding every stage, from which
+:mod:`.report` and :mod:`.plots` are made.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model import FurutaModel
+from ..rig import Rig
+from .base_params import BaseParameters, base_parameters
+from .data import MeasuredLog
+from .effects import Effect, EffectContext, registry
+from .fit import FitResult, Fitter
+from .momentum import MomentumRegressor
+from .regression import Prepared, RegressionConfig, prepare
+from .residual import Structure, probe_columns, structure
+from .select import Selection, SelectionConfig, select
+from .simulate import fitted_model, sim_rmse
+
+__all__ = ["IdentifyConfig", "Identification", "identify"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class IdentifyConfig:
+    """Settings of :func:`identify`.
+
+    Attributes:
+        regression: the regression's filters and hold-out fraction.
+        selection: the significance criterion.
+        scale_tolerance: relative inertia-scale error allowed before a torque gain is reported.
+        effects: names of the candidate effects (None: the whole library).
+        simulate: compute ``sim_rmse`` (the slowest stage).
+    """
+
+    regression: RegressionConfig = field(default_factory=RegressionConfig)
+    selection: SelectionConfig = field(default_factory=SelectionConfig)
+    scale_tolerance: float = 0.25
+    effects: tuple[str, ...] | None = None
+    simulate: bool = True
+
+
+@dataclass
+class Identification:
+    """Every stage of one identification (see :mod:`.report` for the fields' meaning)."""
+
+    log: MeasuredLog
+    model: FurutaModel
+    rig: Rig | None
+    config: IdentifyConfig
+    bp: BaseParameters
+    prep: Prepared
+    ctx: EffectContext
+    fitter: Fitter
+    nominal: FitResult
+    refit: FitResult
+    selection: Selection
+    final: FitResult
+    sim_before: tuple[float, float]
+    sim_refit: tuple[float, float]
+    sim_after: tuple[float, float]
+    structure_before: Structure
+    structure_after: Structure
+    identifiability: list[dict[str, str]]
+
+    def effect_params(self) -> list[tuple[Effect, dict[str, float]]]:
+        """The final model's effects with their parameters."""
+        return [(a.effect, p) for a, p in zip(self.final.active, self.final.params)]
+
+
+def _sim(
+    ident_prep: Prepared, nominal: FurutaModel, bp: BaseParameters, fit: FitResult, enabled: bool
+) -> tuple[float, float]:
+    if not enabled:
+        return float("nan"), float("nan")
+    tilt = None
+    effects = [(a.effect, p) for a, p in zip(fit.active, fit.params)]
+    for eff, p in effects:
+        t = eff.gravity_tilt(p)
+        if t is not None:
+            tilt = t
+    model = fitted_model(nominal, bp, fit.beta, tilt)
+    return sim_rmse(ident_prep, model, effects)
+
+
+def _structure(fitter: Fitter, probes: tuple[np.ndarray, np.ndarray], fit: FitResult) -> Structure:
+    return structure(fitter.ctx.prepared, probes[0], probes[1], fit.residual_train, fit.residual_holdout)
+
+
+def _identifiability(
+    bp: BaseParameters, final: FitResult, anchored: bool, tol: float
+) -> list[dict[str, str]]:
+    out = [
+        {
+            "combination": "torque_gain x common scale of all inertias",
+            "kind": "structural",
+            "resolution": (
+                "the inertia scale (pendulum gravity moment m1 g l1) is held at the URDF's while torque_gain "
+                "is in the model; the gain is relative to the URDF's inertias"
+                if anchored
+                else f"no torque_gain in the model: the inertia scale was fitted within a factor {1 + tol:g} of the "
+                "URDF's; a larger scale error is reported as a torque_gain"
+            ),
+        },
+        {
+            "combination": "pendulum_offset x pendulum centre of mass off the rod's axis",
+            "kind": "structural",
+            "resolution": "the URDF's lateral centre of mass is kept; an offset is reported as pendulum_offset",
+        },
+    ]
+    for w in final.unidentified:
+        terms = [f"{w[i]:+.3f} [{bp.combos[i]}]" for i in np.argsort(-np.abs(w)) if abs(w[i]) > 0.05]
+        out.append(
+            {
+                "combination": " ".join(terms),
+                "kind": "data",
+                "resolution": "not excited by this log; kept at the URDF's value",
+            }
+        )
+    return out
+
+
+def identify(
+    log: MeasuredLog, model: FurutaModel, rig: Rig | None = None, config: IdentifyConfig | None = None
+) -> Identification:
+    """Run the identification (see the module docstring and docs/identification.md).
+
+    Raises:
+        DataError: the log is too short for the filter and hold-out split.
+        URDFError: the model is not supported (arm axis not along gravity).
+    """
+    cfg = config or IdentifyConfig()
+    regressor = MomentumRegressor(model)
+    bp = base_parameters(model, regressor)
+    prep = prepare(log, regressor, cfg.regression)
+    ctx = EffectContext(prep, bp, regressor, model, rig, prep.phi[:, :, bp.index])
+    fitter = Fitter(ctx, scale_tolerance=cfg.scale_tolerance)
+    nominal = Fitter(ctx, refit_inertia=False).fit([])
+    reg = registry()
+    names = list(reg) if cfg.effects is None else list(cfg.effects)
+    effects = [reg[n] for n in names]
+    logger.info("selecting among %s", ", ".join(e.name for e in effects if e.available(ctx)))
+    selection = select(fitter, effects, cfg.selection)
+    refit = fitter.fit([])
+    final = selection.fit
+    for a, p in zip(final.active, final.params):
+        if a.effect.name == "input_delay":
+            p["seconds"] = p["samples"] * prep.ts
+        if a.effect.name == "motor_electrical" and rig is not None and rig.motor_r > 0:
+            p["inductance"] = p["te"] * rig.motor_r
+    probes = probe_columns(prep)
+    pf = (prep.filtered(probes, "train"), prep.filtered(probes, "holdout"))
+    anchored = any(a.effect.anchors_scale for a in final.active)
+    return Identification(
+        log=log,
+        model=model,
+        rig=rig,
+        config=cfg,
+        bp=bp,
+        prep=prep,
+        ctx=ctx,
+        fitter=fitter,
+        nominal=nominal,
+        refit=refit,
+        selection=selection,
+        final=final,
+        sim_before=_sim(prep, model, bp, nominal, cfg.simulate),
+        sim_refit=_sim(prep, model, bp, refit, cfg.simulate),
+        sim_after=_sim(prep, model, bp, final, cfg.simulate),
+        structure_before=_structure(fitter, pf, nominal),
+        structure_after=_structure(fitter, pf, final),
+        identifiability=_identifiability(bp, final, anchored, cfg.scale_tolerance),
+    )

@@ -1,0 +1,104 @@
+"""Plots of an identification, before and after (matplotlib with the Agg backend, imported lazily).
+
+* ``residual_time.png``: the held-out torque residual of each joint against time;
+* ``residual_velocity.png``: the arm residual against the arm velocity (friction signatures);
+* ``residual_features.png``: the arm and pendulum residual against each effect's feature;
+* ``simulation.png``: simulated and measured angles of the held-out windows.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from .pipeline import Identification
+from .simulate import fitted_model, simulate_windows
+
+__all__ = ["write_plots"]
+
+logger = logging.getLogger(__name__)
+
+
+def write_plots(ident: Identification, directory: str | Path) -> list[Path]:
+    """Write the four figures into ``directory`` (created); returns their paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(directory)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    prep = ident.prep
+    idx = prep.kept("holdout")
+    t = prep.log.t[idx]
+    before, after = ident.nominal.residual_holdout, ident.final.residual_holdout
+    paths = []
+
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 5))
+    for j, label in enumerate(("arm", "pendulum")):
+        axes[j].plot(t, before[:, j], lw=0.8, label="before (URDF)")
+        axes[j].plot(t, after[:, j], lw=0.8, label="after (final model)")
+        axes[j].set_ylabel(f"{label} residual [N m]")
+    axes[0].legend()
+    axes[1].set_xlabel("t [s]")
+    paths.append(out_dir / "residual_time.png")
+    fig.tight_layout()
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    va = prep.interval_mean(prep.v[:, 0])[idx]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(va, before[:, 0], ".", ms=2, label="before")
+    ax.plot(va, after[:, 0], ".", ms=2, label="after")
+    ax.set_xlabel("arm velocity [rad/s]")
+    ax.set_ylabel("arm residual [N m]")
+    ax.legend()
+    paths.append(out_dir / "residual_velocity.png")
+    fig.tight_layout()
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    from .effects import registry
+
+    effects = [e for e in registry().values() if e.available(ident.ctx)]
+    fig, axes = plt.subplots(len(effects), 2, figsize=(9, 2.0 * len(effects)), squeeze=False)
+    for i, eff in enumerate(effects):
+        f = eff.feature(ident.ctx)[idx]
+        for j in range(2):
+            axes[i, j].plot(f, before[:, j], ".", ms=1.5)
+            axes[i, j].plot(f, after[:, j], ".", ms=1.5)
+            axes[i, j].set_title(f"{eff.name}: {'arm' if j == 0 else 'pendulum'}", fontsize=8)
+    fig.tight_layout()
+    paths.append(out_dir / "residual_features.png")
+    fig.savefig(paths[-1], dpi=100)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 5))
+    n = prep.log.n
+    length = max(2, int(round(1.0 / prep.ts)))
+    n_win = (n - prep.split) // length
+    tt = np.concatenate(
+        [prep.log.t[prep.split + w * length : prep.split + (w + 1) * length] for w in range(n_win)]
+    )
+    for label, fit in (("before", ident.nominal), ("after", ident.final)):
+        effects_p = [(a.effect, p) for a, p in zip(fit.active, fit.params)]
+        tilt = next((e.gravity_tilt(p) for e, p in effects_p if e.gravity_tilt(p) is not None), None)
+        model = fitted_model(ident.model, ident.bp, fit.beta, tilt)
+        sim, ref = simulate_windows(prep, model, effects_p, prep.split, n)
+        for j in range(2):
+            axes[j].plot(tt, sim[:, j], lw=0.8, label=f"simulated {label}")
+        if label == "after":
+            for j in range(2):
+                axes[j].plot(tt, ref[:, j], "k", lw=0.6, label="measured")
+    axes[0].set_ylabel("theta_arm [rad]")
+    axes[1].set_ylabel("theta_pend [rad]")
+    axes[1].set_xlabel("t [s]")
+    axes[0].legend(fontsize=7)
+    paths.append(out_dir / "simulation.png")
+    fig.tight_layout()
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    logger.info("wrote plots %s", ", ".join(str(p) for p in paths))
+    return paths

@@ -1,0 +1,203 @@
+"""The low-noise-floor regression: the momentum balance over each hold interval, low-pass filtered.
+
+Why not RNEA on twice-differentiated angles. At the textbook's encoder
+resolution (1600 and 4000 counts per revolution) and 200 Hz, RNEA on smoothed,
+twice-differentiated quantised angles leaves, sample by sample, a floor of 11 to
+58 % of the RMS command (smoother at 4 to 25 Hz, the true rig; ``bench/identify.py
+--table``); only a low-pass filter of the residual brings it down, and that
+filter then acts on a nonlinear function of smoothed signals (biased with a
+strong smoother). This module never forms an acceleration, and filters a balance
+that is linear in the parameters.
+
+Method (the *filtered momentum* form, Gautier's filtered dynamic model, with the
+exact zero-order hold of the input):
+
+1. Smooth the angles with a zero-phase Butterworth low-pass (``smooth_cutoff``)
+   and take the rates with a 5-point central difference of the smoothed angles.
+2. Integrate the Euler-Lagrange equations ``dp/dt = tau + dL/dq`` (see
+   :mod:`furuta_pin.identify.momentum`) over each hold interval
+   ``[t_k, t_{k+1}]``. The commanded torque is constant there (ZOH), so
+
+       (p_{k+1} - p_k) / Ts - mean_k(dL/dq) = tau_k + mean_k(effects),
+
+   exactly; ``mean_k`` is the trapezoid rule. The left side is linear in the
+   inertial parameters, its regressor is ``Phi_k`` (per joint, N m per unit
+   parameter).
+3. Filter every interval series (``Phi``, the torque and each effect's columns)
+   with the *same* zero-phase low-pass ``F`` (Butterworth, ``cutoff``), separately
+   on the training and the held-out segment, and drop ``edge`` seconds at the
+   ends of each segment.
+
+The torque residual (N m, per joint) is
+
+    r_j = F[ tau_j + sum_e effect_e,j ] - F[ Phi_j ] beta,
+
+the filtered measured torque (``tau_pend = 0``) minus the filtered torque the
+model needs along the measured motion. ``torque_rmse_*`` is its RMS on the
+held-out segment. On a clean simulated log at 1600/4000 counts per revolution
+and 200 Hz the floor is 0.31 % of the RMS commanded torque
+(docs/identification.md).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy import signal
+
+from ..errors import DataError
+from .data import MeasuredLog
+from .momentum import MomentumRegressor
+
+__all__ = ["Prepared", "RegressionConfig", "prepare", "rates"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RegressionConfig:
+    """Settings of the regression.
+
+    Attributes:
+        cutoff: corner frequency of the residual filter ``F`` [Hz].
+        filter_order: order of ``F`` (applied forward and backward).
+        smooth_cutoff: corner frequency of the angle smoother [Hz]; capped at 0.4 fs.
+        smooth_order: order of the angle smoother.
+        friction_cutoff: corner frequency of the smoother of the velocity that friction
+            features use (its sign must be right near reversals) [Hz].
+        edge: seconds dropped at both ends of each filtered segment; None for ``1.5 / cutoff``.
+        holdout: the final fraction of the log kept for evaluation.
+    """
+
+    cutoff: float = 3.0  # [Hz]
+    filter_order: int = 2
+    smooth_cutoff: float = 25.0  # [Hz]
+    smooth_order: int = 4
+    friction_cutoff: float = 8.0  # [Hz]
+    edge: float | None = None  # [s]
+    holdout: float = 0.3  # [-]
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.cutoff) and self.cutoff > 0):
+            raise DataError(f"RegressionConfig field 'cutoff' must be > 0 Hz, got {self.cutoff!r}")
+        if not (np.isfinite(self.smooth_cutoff) and self.smooth_cutoff > 0):
+            raise DataError(
+                f"RegressionConfig field 'smooth_cutoff' must be > 0 Hz, got {self.smooth_cutoff!r}"
+            )
+        if not 0.05 <= self.holdout <= 0.6:
+            raise DataError(f"RegressionConfig field 'holdout' must be in [0.05, 0.6], got {self.holdout!r}")
+        if self.edge is not None and not self.edge >= 0:
+            raise DataError(f"RegressionConfig field 'edge' must be >= 0 s, got {self.edge!r}")
+
+    def edge_seconds(self) -> float:
+        """Seconds dropped at each segment end [s]."""
+        return 1.5 / self.cutoff if self.edge is None else float(self.edge)
+
+
+def rates(q: np.ndarray, ts: float) -> np.ndarray:
+    """5-point central difference along axis 0 (3-point and one-sided at the ends) [unit/s]."""
+    q = np.asarray(q, dtype=float)
+    out = np.gradient(q, ts, axis=0)
+    if q.shape[0] >= 5:
+        out[2:-2] = (-q[4:] + 8.0 * q[3:-1] - 8.0 * q[1:-3] + q[:-4]) / (12.0 * ts)
+    return out
+
+
+def _smooth(q: np.ndarray, ts: float, cutoff: float, order: int) -> np.ndarray:
+    fs = 1.0 / ts
+    wc = min(cutoff, 0.4 * fs)
+    sos = signal.butter(order, wc, fs=fs, output="sos")
+    return signal.sosfiltfilt(sos, q, axis=0)
+
+
+@dataclass
+class Prepared:
+    """A log turned into interval-level regression data.
+
+    Attributes:
+        log: the measured log.
+        config: the regression settings.
+        ts: sample period [s].
+        q: smoothed angles at the samples, (N, 2) [rad].
+        v: rates at the samples, (N, 2) [rad/s].
+        v_slow: rates of the angles smoothed at ``friction_cutoff``, (N, 2) [rad/s].
+        tau: commanded torque per interval, (n,) with ``n = N - 1`` [N m].
+        phi: interval regressor of the standard parameters, (n, 2, 20) [N m per unit].
+        split: the first interval of the held-out segment.
+    """
+
+    log: MeasuredLog
+    config: RegressionConfig
+    ts: float
+    q: np.ndarray
+    v: np.ndarray
+    v_slow: np.ndarray
+    tau: np.ndarray
+    phi: np.ndarray
+    split: int
+
+    @property
+    def n(self) -> int:
+        """Number of hold intervals."""
+        return int(self.tau.size)
+
+    def interval_mean(self, x: np.ndarray) -> np.ndarray:
+        """Trapezoid mean over each interval of sample values ``x`` (N, ...) -> (n, ...)."""
+        x = np.asarray(x, dtype=float)
+        return 0.5 * (x[1:] + x[:-1])
+
+    @cached_property
+    def sos(self) -> np.ndarray:
+        """The residual filter ``F`` as second-order sections (designed once)."""
+        fs = 1.0 / self.ts
+        return signal.butter(
+            self.config.filter_order, min(self.config.cutoff, 0.45 * fs), fs=fs, output="sos"
+        )
+
+    def segment_slices(self) -> tuple[slice, slice]:
+        """Interval slices of the training and the held-out segment (before edge removal)."""
+        return slice(0, self.split), slice(self.split, self.n)
+
+    def kept(self, segment: str) -> np.ndarray:
+        """Interval indices kept after edge removal in ``"train"`` or ``"holdout"``."""
+        sl = self.segment_slices()[0 if segment == "train" else 1]
+        e = int(round(self.config.edge_seconds() / self.ts))
+        idx = np.arange(sl.start, sl.stop)
+        return idx[e : idx.size - e]
+
+    def filtered(self, x: np.ndarray, segment: str) -> np.ndarray:
+        """``F`` applied to the interval series ``x`` (n, ...) on one segment, edges dropped."""
+        sl = self.segment_slices()[0 if segment == "train" else 1]
+        seg = np.asarray(x, dtype=float)[sl]
+        y = signal.sosfiltfilt(self.sos, seg, axis=0)
+        e = int(round(self.config.edge_seconds() / self.ts))
+        return y[e : seg.shape[0] - e]
+
+
+def prepare(log: MeasuredLog, regressor: MomentumRegressor, config: RegressionConfig) -> Prepared:
+    """Smooth the angles, build the interval regressor and split the log.
+
+    Raises:
+        DataError: a segment is too short to keep anything after the filter's edges.
+    """
+    ts = log.ts
+    q = _smooth(log.q, ts, config.smooth_cutoff, config.smooth_order)
+    v = rates(q, ts)
+    P = regressor.momentum(q, v)
+    H = regressor.lagrangian_force(q, v)
+    phi = (P[1:] - P[:-1]) / ts - 0.5 * (H[1:] + H[:-1])
+    n = phi.shape[0]
+    split = int(round(n * (1.0 - config.holdout)))
+    e = int(round(config.edge_seconds() / ts))
+    if min(split, n - split) <= 2 * e + 50:
+        raise DataError(
+            f"{log.source}: the held-out segment ({(n - split) * ts:.3g} s) is too short for the filter "
+            f"edges ({e * ts:.3g} s each); record a longer log or raise --holdout"
+        )
+    v_slow = rates(_smooth(log.q, ts, config.friction_cutoff, config.smooth_order), ts)
+    return Prepared(
+        log=log, config=config, ts=ts, q=q, v=v, v_slow=v_slow, tau=log.tau[:-1].copy(), phi=phi, split=split
+    )

@@ -1,0 +1,147 @@
+"""The report: a JSON document and a printed summary.
+
+Fields (all errors on the held-out final ``holdout`` fraction, never fitted on):
+
+* ``torque_rmse_arm``, ``torque_rmse_pend`` [N m]: RMS of the filtered torque residual
+  of :mod:`.regression`;
+* ``sim_rmse_arm``, ``sim_rmse_pend`` [rad]: RMS angle error of the 1 s open-loop
+  windows of :mod:`.simulate`;
+* ``error_before``: the URDF's model, no effect; ``error_refit``: base parameters
+  refitted, no effect; ``error_after``: the final model;
+* ``residual``: the whiteness (``1 -`` the held-out fraction the probe basis of
+  :mod:`.residual` predicts) before and after, and ``unexplained``;
+* ``floor``: the residual an ideal model leaves on this log is not known; the
+  report gives the quantisation-limited floor measured on clean simulated logs in
+  docs/identification.md, and ``R_after / tau_rms`` for comparison.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .base_params import coefficients
+from .pipeline import Identification
+
+__all__ = ["summary", "to_dict", "write_json"]
+
+
+def _errors(fit_rmse: tuple[float, float], sim: tuple[float, float]) -> dict[str, float]:
+    return {
+        "torque_rmse_arm": fit_rmse[0],
+        "torque_rmse_pend": fit_rmse[1],
+        "sim_rmse_arm": sim[0],
+        "sim_rmse_pend": sim[1],
+    }
+
+
+def _params(ident: Identification, beta: np.ndarray) -> dict[str, object]:
+    bp = ident.bp
+    return {
+        "base": {combo: float(b) for combo, b in zip(bp.combos, beta)},
+        "coefficients": coefficients(bp, ident.ctx.regressor, beta),
+        "scale": bp.scale(beta),
+    }
+
+
+def _clean(x: object) -> object:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return _clean(float(x))
+    return x
+
+
+def to_dict(ident: Identification) -> dict[str, object]:
+    """The report as a JSON-ready dictionary."""
+    final = ident.final
+    effects = []
+    for a, p, imp in zip(final.active, final.params, ident.selection.improvements):
+        effects.append({"name": a.effect.name, "params": p, "improvement": imp, "model": a.effect.summary})
+    tau_rms = float(np.sqrt(np.mean(ident.log.tau**2)))
+    st_b, st_a = ident.structure_before, ident.structure_after
+    rig_name = ident.rig.name if ident.rig is not None else ident.model.description.source
+    out = {
+        "rig": rig_name,
+        "source": ident.log.source,
+        "samples": ident.log.n,
+        "ts": ident.log.ts,
+        "holdout": ident.config.regression.holdout,
+        "filter_cutoff_hz": ident.config.regression.cutoff,
+        "nominal_params": _params(ident, ident.bp.nominal),
+        "fitted_params": _params(ident, final.beta),
+        "effects": effects,
+        "error_before": _errors(ident.nominal.rmse_holdout(), ident.sim_before),
+        "error_refit": _errors(ident.refit.rmse_holdout(), ident.sim_refit),
+        "error_after": _errors(final.rmse_holdout(), ident.sim_after),
+        "residual": {
+            "whiteness_before": st_b.whiteness,
+            "whiteness_after": st_a.whiteness,
+            "explained_by_probes_after": st_a.explained,
+            "unexplained": st_a.unexplained,
+            "test": "probe basis fitted on the training residual predicts >= 30% of the held-out residual power",
+        },
+        "tau_rms": tau_rms,
+        "relative_residual_after": final.combined_holdout() / tau_rms if tau_rms > 0 else None,
+        "identifiability": ident.identifiability,
+        "ignored_columns": list(ident.log.ignored_columns),
+        "candidates_last_round": [
+            {"name": s.name, "gain": s.gain, "p_value": s.p_value, "rejected": s.rejected}
+            for s in (ident.selection.rounds[-1] if ident.selection.rounds else [])
+        ],
+    }
+    return _clean(out)  # type: ignore[return-value]
+
+
+def write_json(report: dict[str, object], path: str | Path) -> Path:
+    """Write the report; returns the path."""
+    path = Path(path)
+    path.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return path
+
+
+def summary(report: dict[str, object]) -> str:
+    """The printed summary: how wrong the model was, what was added, what remains."""
+    eb, er, ea = report["error_before"], report["error_refit"], report["error_after"]  # type: ignore[index]
+    lines = [
+        f"rig {report['rig']}: {report['samples']} samples at {report['ts']:.4g} s, "  # type: ignore[index]
+        f"hold-out {report['holdout']:.0%}",
+        "held-out error           torque arm [N m]  torque pend [N m]  sim arm [rad]  sim pend [rad]",
+    ]
+    for label, e in (("URDF as given", eb), ("inertias refitted", er), ("final model", ea)):
+        vals = [e[k] for k in ("torque_rmse_arm", "torque_rmse_pend", "sim_rmse_arm", "sim_rmse_pend")]  # type: ignore[index]
+        txt = ["     n/a" if v is None else f"{v:9.3g}" for v in vals]
+        lines.append(f"  {label:<22} {txt[0]:>16} {txt[1]:>18} {txt[2]:>14} {txt[3]:>15}")
+    scale = report["fitted_params"]["scale"]  # type: ignore[index]
+    lines.append(f"inertia scale relative to the URDF: {scale:.3f}")
+    effects = report["effects"]
+    if effects:
+        lines.append("effects the model lacked, in the order found:")
+        for e in effects:  # type: ignore[union-attr]
+            ps = ", ".join(f"{k} = {v:.4g}" for k, v in e["params"].items())
+            lines.append(f"  {e['name']}: {ps}  (held-out residual -{e['improvement']:.3g} N m)")
+    else:
+        lines.append("no missing effect found")
+    res = report["residual"]
+    if res["unexplained"]:  # type: ignore[index]
+        lines.append(
+            f"UNEXPLAINED: structure remains in the residual that no library effect explains "
+            f"(probes predict {res['explained_by_probes_after']:.0%} of the held-out residual)"  # type: ignore[index]
+        )
+    else:
+        lines.append(
+            "nothing detectable remains unexplained (whiteness "
+            f"{res['whiteness_before']:.2f} -> {res['whiteness_after']:.2f})"
+        )  # type: ignore[index]
+    for item in report["identifiability"]:  # type: ignore[union-attr]
+        lines.append(f"cannot separate: {item['combination']} ({item['resolution']})")
+    if report["ignored_columns"]:
+        lines.append(f"ignored columns: {', '.join(report['ignored_columns'])}")  # type: ignore[arg-type]
+    return "\n".join(lines)

@@ -1,0 +1,163 @@
+"""Greedy effect selection on held-out data, with an F-test and a practical threshold.
+
+Step 5 of the issue's method. Starting from the refitted base parameters, every
+candidate effect the log supports is fitted jointly with the model so far (its
+nonlinear settings searched on the training segment), and the one with the
+smallest *held-out* residual is added if
+
+* the F-test on the held-out residual sums of squares rejects "no improvement" at
+  ``alpha``: ``F = ((RSS0 - RSS1) / k) / (RSS1 / (n_eff - k))`` with ``k`` the effect's
+  parameters (linear and nonlinear) and ``n_eff`` the number of independent samples
+  of the filtered residual, ``n_eff = 2 B T`` per joint with ``B = 0.83 f_c`` the
+  noise-equivalent bandwidth of the zero-phase second-order filter and ``T`` the
+  held-out duration; and
+* the held-out RSS falls by at least ``min_gain`` (relative): a statistically
+  detectable but negligible effect is not reported; and
+* its parameters are physical (:meth:`Effect.implausible`).
+
+The loop repeats until no candidate qualifies; then the nonlinear settings of the
+chosen effects are refined once more jointly (coordinate descent).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from .effects.base import Effect
+from .fit import Active, FitResult, Fitter
+
+__all__ = ["SelectionConfig", "Step", "fit_effect", "select"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SelectionConfig:
+    """Significance criterion of the selection.
+
+    Attributes:
+        alpha: F-test level.
+        min_gain: smallest relative fall of the held-out RSS.
+        max_effects: most effects added.
+    """
+
+    alpha: float = 1e-3
+    min_gain: float = 0.05
+    max_effects: int = 6
+
+
+@dataclass
+class Step:
+    """One candidate evaluation of a selection round.
+
+    Attributes:
+        name: the effect.
+        fit: its joint fit.
+        f_stat: the F statistic.
+        p_value: the F-test's p-value.
+        gain: relative fall of the held-out RSS.
+        rejected: why it was not eligible, or None.
+    """
+
+    name: str
+    fit: FitResult
+    f_stat: float
+    p_value: float
+    gain: float
+    rejected: str | None = None
+
+
+@dataclass
+class Selection:
+    """The outcome: the chosen fit and the rounds of candidate evaluations."""
+
+    fit: FitResult
+    rounds: list[list[Step]] = field(default_factory=list)
+    improvements: list[float] = field(default_factory=list)
+
+
+def n_effective(fitter: Fitter) -> float:
+    """Independent samples of the filtered held-out residual, both joints [-]."""
+    prep = fitter.ctx.prepared
+    m = fitter._phi["holdout"].shape[0]
+    return 2.0 * 2.0 * 0.83 * prep.config.cutoff * m * prep.ts
+
+
+def fit_effect(fitter: Fitter, base: list[Active], effect: Effect) -> FitResult:
+    """Fit ``effect`` on top of ``base``: best training RSS over its settings, then refined."""
+    best: FitResult | None = None
+    best_settings: dict[str, float] = {}
+    for settings in effect.candidates(fitter.ctx):
+        r = fitter.fit([*base, Active(effect, settings)])
+        if best is None or r.rss_train < best.rss_train:
+            best, best_settings = r, settings
+    assert best is not None
+
+    def cost(settings: dict[str, float]) -> float:
+        return fitter.fit([*base, Active(effect, settings)]).rss_train
+
+    refined = effect.refine(fitter.ctx, best_settings, cost)
+    if refined != best_settings:
+        best = fitter.fit([*base, Active(effect, refined)])
+    return best
+
+
+def _k(effect: Effect, fit: FitResult) -> int:
+    return effect.n_params(fit.coeffs[-1])
+
+
+def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None = None) -> Selection:
+    """Greedy forward selection (see the module docstring)."""
+    cfg = config or SelectionConfig()
+    current = fitter.fit([])
+    out = Selection(fit=current)
+    n_eff = n_effective(fitter)
+    pool = [e for e in effects if e.available(fitter.ctx)]
+    while pool and len(current.active) < cfg.max_effects:
+        steps: list[Step] = []
+        for effect in pool:
+            r = fit_effect(fitter, current.active, effect)
+            rss0, rss1 = current.rss_holdout, r.rss_holdout
+            k = _k(effect, r)
+            gain = (rss0 - rss1) / rss0 if rss0 > 0 else 0.0
+            dof = max(
+                n_eff - len(r.beta) - sum(a.effect.n_params(c) for a, c in zip(r.active, r.coeffs)), 1.0
+            )
+            f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
+            p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
+            why = effect.implausible(r.params[-1])
+            steps.append(Step(effect.name, r, float(f), p, float(gain), why))
+        out.rounds.append(steps)
+        eligible = [
+            s for s in steps if s.rejected is None and s.p_value < cfg.alpha and s.gain >= cfg.min_gain
+        ]
+        for s in steps:
+            logger.info(
+                "  %-17s gain %6.3f  F %8.3g  p %.2g %s",
+                s.name,
+                s.gain,
+                s.f_stat,
+                s.p_value,
+                s.rejected or "",
+            )
+        if not eligible:
+            break
+        best = min(eligible, key=lambda s: s.fit.rss_holdout)
+        out.improvements.append(current.combined_holdout() - best.fit.combined_holdout())
+        current = best.fit
+        pool = [e for e in pool if e.name != best.name]
+        logger.info("added %s: %s", best.name, best.fit.params[-1])
+    # one round of joint refinement of the nonlinear settings
+    for i, a in enumerate(list(current.active)):
+        if len(a.effect.candidates(fitter.ctx)) > 1:
+            others = [b for j, b in enumerate(current.active) if j != i]
+            r = fit_effect(fitter, others, a.effect)
+            if r.rss_train < current.rss_train:
+                order = [*others[:i], r.active[-1], *others[i:]]
+                current = fitter.fit(order)
+    out.fit = current
+    return out

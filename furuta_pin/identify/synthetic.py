@@ -1,0 +1,377 @@
+"""Synthetic identification logs: the simulator with effects the identification is not told about.
+
+:func:`generate` runs :class:`furuta_pin.simulator.Simulator` on a *true* rig (the
+nominal rig with relative parameter errors), with the true effects as plant
+components, encoder quantisation at the rig's resolution, and a rich excitation,
+and returns the log an experimenter would record: time, the quantised angles, the
+commanded torque (and the voltage when a motor is simulated). The nominal rig is
+what the identification is given.
+
+The excitation (:class:`Excitation`) keeps the pendulum hanging and drives the arm
+with a PD loop to a multisine reference plus a multisine dither, so that the arm
+sweeps a range of angles and velocity reversals and the pendulum swings.
+
+Effects missing from the friction and motor modules are written here as small
+plant components: viscous arm friction, a cable spring, a torque gain, a
+fractional input delay, a voltage-driven DC motor, and a torque ripple periodic
+in the arm angle (the effect *outside* the library, for the "unexplained" test).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..controllers.base import Controller
+from ..errors import DataError
+from ..model import FurutaModel
+from ..plant.friction import ArmFriction, CoulombViscous, LuGreParams, PendulumDamping
+from ..plant.motor import DCMotorParams
+from ..plant.sensors import SensorConfig
+from ..rig import Rig, get_rig
+from ..simulator import Plant, PlantComponent, SimConfig, Simulator
+from .data import MeasuredLog
+from .effects.arm_spring import ArmSpringComponent
+from .effects.torque_gain import TorqueGainComponent
+from .effects.viscous_arm import ViscousArmComponent
+
+__all__ = [
+    "Excitation",
+    "FractionalDelay",
+    "SyntheticSpec",
+    "TorqueRipple",
+    "VoltageMotor",
+    "generate",
+    "true_rig",
+]
+
+logger = logging.getLogger(__name__)
+
+
+class TorqueRipple(PlantComponent):
+    """A torque ripple periodic in the arm angle, ``(A sin(n theta_arm + phase), 0)`` (cogging).
+
+    Args:
+        amplitude: ripple amplitude [N m].
+        harmonic: periods per revolution.
+        phase: phase [rad].
+    """
+
+    name = "torque_ripple"
+
+    def __init__(self, amplitude: float, harmonic: int = 6, phase: float = 0.3) -> None:
+        self.amplitude = float(amplitude)
+        self.harmonic = int(harmonic)
+        self.phase = float(phase)
+
+    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
+        """The ripple torque [N m]."""
+        return np.array([self.amplitude * math.sin(self.harmonic * x[0] + self.phase), 0.0])
+
+
+class FractionalDelay(PlantComponent):
+    """The held command reaches the arm ``fraction * Ts`` late (adds ``u_prev - u`` meanwhile).
+
+    An implicit component with state ``(u_prev, u_current, time since the sample)``;
+    choose the simulator's substep so that ``fraction * Ts`` is a whole number of substeps.
+    Whole samples of delay are the simulator's ``SimConfig.delay``.
+
+    Args:
+        fraction: the fractional part of the delay, in samples, in ``[0, 1)``.
+        ts: the sample period [s].
+    """
+
+    name = "fractional_delay"
+    n_states = 3
+    implicit = True
+
+    def __init__(self, fraction: float, ts: float) -> None:
+        if not 0.0 <= fraction < 1.0:
+            raise ValueError(f"FractionalDelay field 'fraction' must be in [0, 1), got {fraction!r}")
+        self.delay = float(fraction) * float(ts)
+
+    def initial_state(self, x0: np.ndarray) -> np.ndarray:
+        """No previous command: ``(0, 0, 0)``."""
+        return np.zeros(3)
+
+    def _prev_and_time(self, z: np.ndarray, u: float) -> tuple[float, float]:
+        if u != z[1]:
+            return float(z[1]), 0.0
+        return float(z[0]), float(z[2])
+
+    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
+        """The previous command during the first ``fraction * Ts`` of a sample [N m]."""
+        prev, t_in = self._prev_and_time(z, u)
+        if t_in < self.delay - 1e-12:
+            return np.array([prev - u, 0.0])
+        return np.zeros(2)
+
+    def substep_update(
+        self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
+    ) -> np.ndarray:
+        """Advance the time since the sample started."""
+        prev, t_in = self._prev_and_time(z, u)
+        return np.array([prev, u, t_in + h])
+
+
+class VoltageMotor(PlantComponent):
+    """A DC motor driven by the command as a voltage: ``L di/dt = V - R i - kb w``, torque ``km i``.
+
+    The actuator of the plant (Hernández-Guzmán section 15.7); the armature current is
+    advanced exactly over each substep by :meth:`DCMotorParams.current_step`.
+
+    Args:
+        motor: the armature parameters.
+    """
+
+    name = "voltage_motor"
+    n_states = 1
+    is_actuator = True
+    implicit = True
+
+    def __init__(self, motor: DCMotorParams) -> None:
+        self.motor = motor
+
+    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
+        """The motor torque ``km i`` [N m]."""
+        return np.array([self.motor.km * float(z[0]), 0.0])
+
+    def substep_update(
+        self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
+    ) -> np.ndarray:
+        """The exact armature current after the substep at the substep's mean speed."""
+        omega = 0.5 * (float(x_old[2]) + float(x_new[2]))
+        return np.array([self.motor.current_step(float(z[0]), u, omega, h)])
+
+
+class Excitation(Controller):
+    """PD on the arm angle to a multisine reference, plus a multisine dither; pendulum hanging.
+
+    ``u = sat(kp (r(t) - theta_arm) - kd dtheta_arm + d(t))``; the dither amplitude is
+    ``dither`` times the torque scale. All sines have seeded random phases.
+
+    Args:
+        inertia: the arm's effective inertia used to scale the gains [kg m^2].
+        torque_scale: the largest command [N m].
+        seed: seed of the phases.
+        amplitude: reference amplitude [rad].
+        dither: dither amplitude as a fraction of ``torque_scale``.
+        bandwidth: closed-loop natural frequency of the PD [rad/s].
+        gain: divide the output by this (to command a voltage ``u / gain``); 1 for a torque.
+    """
+
+    name = "excitation"
+
+    def __init__(
+        self,
+        inertia: float,
+        torque_scale: float,
+        seed: int = 0,
+        amplitude: float = 2.0,
+        dither: float = 0.35,
+        bandwidth: float = 12.0,
+        gain: float = 1.0,
+    ) -> None:
+        rng = np.random.default_rng(seed)
+        self.kp = inertia * bandwidth**2
+        self.kd = 2.0 * 0.7 * inertia * bandwidth
+        self.limit = float(torque_scale)
+        self.gain = float(gain)
+        self._ref_f = np.array([0.07, 0.19, 0.43, 0.9])  # [Hz]
+        self._ref_a = amplitude * np.array([1.0, 0.6, 0.35, 0.2]) / 1.6
+        self._ref_p = rng.uniform(0, 2 * np.pi, self._ref_f.size)
+        self._dit_f = np.array([0.31, 0.73, 1.1, 1.7, 2.6, 3.9, 5.3, 7.1])  # [Hz]
+        self._dit_a = dither * self.limit / np.sqrt(self._dit_f.size / 2.0) * np.ones(self._dit_f.size) / 2.0
+        self._dit_p = rng.uniform(0, 2 * np.pi, self._dit_f.size)
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        """The command (torque, or voltage when ``gain != 1``)."""
+        w = 2 * np.pi * t
+        r = float(np.sum(self._ref_a * np.sin(w * self._ref_f + self._ref_p)))
+        d = float(np.sum(self._dit_a * np.sin(w * self._dit_f + self._dit_p)))
+        u = self.kp * (r - x[0]) - self.kd * x[2] + d
+        u = min(max(u, -self.limit), self.limit)
+        return u / self.gain
+
+
+@dataclass(frozen=True)
+class SyntheticSpec:
+    """What a synthetic log contains.
+
+    Attributes:
+        rig: the nominal rig (preset name or :class:`Rig`).
+        duration: length of the log [s].
+        ts: sample period [s].
+        effects: true effects, library name -> parameters (see :func:`generate`).
+        ripple: ``(amplitude [N m], harmonic)`` of a torque ripple periodic in the arm angle, or None.
+        param_errors: relative errors of the true rig: keys ``pend_mass``, ``pend_com``,
+            ``pend_inertia``, ``arm_inertia``, ``arm_length``.
+        counts_per_rev: encoder counts per revolution (arm, pendulum); None for the rig's.
+        noise_std: additive angle noise [rad].
+        torque_scale: largest command [N m]; None for 0.8 of the rig's limit (0.08 N m without one).
+        seed: seed of the excitation phases and of the noise.
+        substep: RK4 substep [s].
+    """
+
+    rig: str | Rig = "hernandez_guzman"
+    duration: float = 12.0  # [s]
+    ts: float = 0.005  # [s]
+    effects: dict[str, dict[str, float]] = field(default_factory=dict)
+    ripple: tuple[float, int] | None = None
+    param_errors: dict[str, float] = field(default_factory=dict)
+    counts_per_rev: tuple[int, int] | None = None
+    noise_std: float = 0.0  # [rad]
+    torque_scale: float | None = None  # [N m]
+    seed: int = 0
+    substep: float = 0.00125  # [s]
+
+    def __post_init__(self) -> None:
+        known = {
+            "viscous_arm",
+            "coulomb_arm",
+            "lugre_arm",
+            "viscous_pendulum",
+            "torque_gain",
+            "input_delay",
+            "arm_spring",
+            "pendulum_offset",
+            "base_tilt",
+            "motor_electrical",
+        }
+        bad = sorted(set(self.effects) - known)
+        if bad:
+            raise DataError(f"SyntheticSpec field 'effects': unknown effect(s) {', '.join(bad)}")
+        badp = sorted(
+            set(self.param_errors) - {"pend_mass", "pend_com", "pend_inertia", "arm_inertia", "arm_length"}
+        )
+        if badp:
+            raise DataError(f"SyntheticSpec field 'param_errors': unknown key(s) {', '.join(badp)}")
+
+
+def _rig(spec: str | Rig) -> Rig:
+    return spec if isinstance(spec, Rig) else get_rig(spec)
+
+
+def true_rig(spec: SyntheticSpec) -> Rig:
+    """The true rig: the nominal rig with the relative parameter errors applied."""
+    rig = _rig(spec.rig)
+    e = spec.param_errors
+    changes: dict[str, object] = {}
+    if "pend_mass" in e:
+        changes["pend_mass"] = rig.pend_mass * (1 + e["pend_mass"])
+    if "pend_com" in e:
+        changes["pend_com"] = rig.pend_com * (1 + e["pend_com"])
+    if "pend_inertia" in e:
+        changes["pend_inertia"] = tuple(j * (1 + e["pend_inertia"]) for j in rig.pend_inertia)
+    if "arm_inertia" in e:
+        changes["arm_inertia"] = rig.arm_inertia * (1 + e["arm_inertia"])
+    if "arm_length" in e:
+        changes["arm_length"] = rig.arm_length * (1 + e["arm_length"])
+        changes["arm_com"] = rig.arm_com * (1 + e["arm_length"])
+    return rig.replace(**changes) if changes else rig
+
+
+def _tilted(model: FurutaModel, tilt_x: float, tilt_y: float) -> FurutaModel:
+    """A separate model whose gravity direction has the base-frame components ``(tilt_x, tilt_y)``."""
+    out = FurutaModel(model.description, inertia_model=model.inertia_model, rig=model.rig)
+    g = float(np.linalg.norm(model.pin_model.gravity.linear))
+    gz = -g * math.sqrt(max(0.0, 1.0 - tilt_x**2 - tilt_y**2))
+    out.pin_model.gravity = pin.Motion(np.array([g * tilt_x, g * tilt_y, gz]), np.zeros(3))
+    out.data = out.pin_model.createData()
+    return out
+
+
+def generate(spec: SyntheticSpec) -> MeasuredLog:
+    """Simulate the log of ``spec``.
+
+    Effect parameters (the names of :mod:`furuta_pin.identify.effects`):
+    ``viscous_arm``: ``b``; ``coulomb_arm``: ``tau_pos``, ``tau_neg``; ``lugre_arm``:
+    ``sigma0``, ``sigma1``, ``tau_c``, ``tau_s``, ``v_s``; ``viscous_pendulum``: ``b``;
+    ``torque_gain``: ``gain``; ``input_delay``: ``samples`` (whole + fraction);
+    ``arm_spring``: ``k``, ``theta_rest``; ``pendulum_offset``: ``offset`` (added to the
+    logged pendulum angle); ``base_tilt``: ``tilt_x``, ``tilt_y``; ``motor_electrical``:
+    ``km``, ``r``, ``l`` (the command is then a voltage, logged with ``tau = km V / r``).
+
+    Returns:
+        The measured log (quantised angles, commanded torque; ``voltage`` with a motor).
+    """
+    nominal = _rig(spec.rig)
+    truth = true_rig(spec)
+    model = FurutaModel.from_rig(truth)
+    eff = spec.effects
+    if "base_tilt" in eff:
+        model = _tilted(model, eff["base_tilt"].get("tilt_x", 0.0), eff["base_tilt"].get("tilt_y", 0.0))
+    comps: list[PlantComponent] = []
+    if "viscous_arm" in eff:
+        comps.append(ViscousArmComponent(eff["viscous_arm"]["b"]))
+    if "coulomb_arm" in eff:
+        p = eff["coulomb_arm"]
+        comps.append(ArmFriction(model, CoulombViscous(tau_c=(p["tau_pos"], p["tau_neg"]))))
+    if "lugre_arm" in eff:
+        p = eff["lugre_arm"]
+        lugre = LuGreParams(
+            sigma0=p["sigma0"],
+            sigma1=p["sigma1"],
+            sigma2=0.0,
+            tau_c=p["tau_c"],
+            tau_s=p["tau_s"],
+            v_s=p["v_s"],
+        )
+        comps.append(ArmFriction(model, lugre))
+    if "viscous_pendulum" in eff:
+        comps.append(PendulumDamping(eff["viscous_pendulum"]["b"]))
+    if "arm_spring" in eff:
+        comps.append(ArmSpringComponent(eff["arm_spring"]["k"], eff["arm_spring"].get("theta_rest", 0.0)))
+    if "torque_gain" in eff:
+        comps.append(TorqueGainComponent(eff["torque_gain"]["gain"]))
+    if spec.ripple is not None:
+        comps.append(TorqueRipple(spec.ripple[0], int(spec.ripple[1])))
+    whole = 0
+    if "input_delay" in eff:
+        samples = float(eff["input_delay"]["samples"])
+        whole = int(math.floor(samples))
+        frac = samples - whole
+        if frac > 0:
+            comps.append(FractionalDelay(frac, spec.ts))
+    volt_gain = 1.0
+    if "motor_electrical" in eff:
+        p = eff["motor_electrical"]
+        motor = DCMotorParams(km=p["km"], kb=p["km"], r=p["r"], l=p["l"])
+        comps.append(VoltageMotor(motor))
+        volt_gain = p["km"] / p["r"]
+    limit = spec.torque_scale
+    if limit is None:
+        limit = 0.8 * nominal.torque_limit if math.isfinite(nominal.torque_limit) else 0.08
+    inertia = nominal.arm_inertia + nominal.pend_mass * nominal.arm_length**2
+    ctrl = Excitation(inertia, limit, seed=spec.seed, gain=volt_gain)
+    cpr = spec.counts_per_rev if spec.counts_per_rev is not None else nominal.counts_per_rev
+    sensors = SensorConfig(counts_per_rev=cpr, noise_std=spec.noise_std, velocity="backward", seed=spec.seed)
+    cfg = SimConfig(ts=spec.ts, duration=spec.duration, substep=spec.substep, delay=whole)
+    x0 = np.array([0.0, math.pi, 0.0, 0.0])
+    log = Simulator(Plant(model, comps), ctrl, cfg, sensors).run(x0)
+    assert log.x_meas is not None
+    theta = log.x_meas[:, :2].copy()
+    # The encoder's count is the floor of the angle: centre it, so that the clean twin
+    # carries no half-count pendulum offset (that bias is itself a ``pendulum_offset``).
+    theta += np.pi / np.asarray(cpr, dtype=float)
+    if "pendulum_offset" in eff:
+        theta[:, 1] += eff["pendulum_offset"]["offset"]
+    cmd = log.tau_cmd
+    voltage = None
+    tau = cmd
+    if "motor_electrical" in eff:
+        voltage = cmd.copy()
+        tau = volt_gain * cmd
+    logger.info("generated a %.1f s synthetic log with effects %s", spec.duration, sorted(eff))
+    return MeasuredLog(
+        t=log.t,
+        theta_arm=theta[:, 0],
+        theta_pend=theta[:, 1],
+        tau=tau,
+        voltage=voltage,
+        source=f"<synthetic {nominal.name}: {', '.join(sorted(eff)) or 'clean'}>",
+    )

@@ -1,0 +1,289 @@
+"""python -m furuta_pin.identify: bad input (exit 2, one line), the report's fields, the plots, the input kept."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from furuta_pin.identify.__main__ import main
+from furuta_pin.identify.data import write_log
+from furuta_pin.identify.synthetic import SyntheticSpec, generate
+
+LOG_SECONDS = 8.0  # [s] long enough for the 30 % hold-out after the filter's edges
+VISCOUS_B = 3e-4  # [N m s/rad] the undeclared effect of the valid log
+
+
+@pytest.fixture(scope="module")
+def good_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A valid synthetic log with viscous arm friction, written once."""
+    log = generate(SyntheticSpec(duration=LOG_SECONDS, effects={"viscous_arm": {"b": VISCOUS_B}}, seed=3))
+    return write_log(log, tmp_path_factory.mktemp("logs") / "good.csv")
+
+
+def _table(path: Path) -> tuple[list[str], list[list[str]]]:
+    rows = list(csv.reader(path.read_text(encoding="utf-8").splitlines()))
+    return rows[0], rows[1:]
+
+
+def _write(path: Path, header: list[str], rows: list[list[str]]) -> Path:
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(header)
+        writer.writerows(rows)
+    return path
+
+
+def _column(header: list[str], rows: list[list[str]], name: str) -> np.ndarray:
+    j = header.index(name)
+    return np.array([float(r[j]) for r in rows])
+
+
+def _set_column(header: list[str], rows: list[list[str]], name: str, values: np.ndarray) -> list[list[str]]:
+    j = header.index(name)
+    out = [list(r) for r in rows]
+    for r, v in zip(out, values):
+        r[j] = f"{v:.10g}"
+    return out
+
+
+def _error_line(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
+    """Run the CLI, check exit 2 and a single 'error: ' line without traceback; return that line."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ") and "Traceback" not in err
+    return lines[0]
+
+
+def test_missing_column(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A log without 'tau' is refused naming the file, the column and the expected header."""
+    header, rows = _table(good_csv)
+    j = header.index("tau")
+    bad = _write(tmp_path / "no_tau.csv", header[:j] + header[j + 1 :], [r[:j] + r[j + 1 :] for r in rows])
+    line = _error_line(capsys, [str(bad)])
+    assert "no_tau.csv" in line and "tau" in line and "t, theta_arm, theta_pend, tau" in line
+
+
+@pytest.mark.parametrize(("cell", "row"), [("abc", 17), ("nan", 233), ("", 401)])
+def test_non_numeric_or_nan_value(
+    tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str], cell: str, row: int
+) -> None:
+    """A non-numeric, NaN or empty cell is refused with its column and data row number."""
+    header, rows = _table(good_csv)
+    rows = [list(r) for r in rows]
+    rows[row - 1][header.index("theta_pend")] = cell
+    bad = _write(tmp_path / "bad_value.csv", header, rows)
+    line = _error_line(capsys, [str(bad)])
+    assert "bad_value.csv" in line and "'theta_pend'" in line and f"row {row}:" in line
+    assert "expected a finite number" in line
+
+
+def test_non_monotonic_time(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Two swapped time stamps are refused at the row where time goes back."""
+    header, rows = _table(good_csv)
+    t = _column(header, rows, "t")
+    t[[300, 301]] = t[[301, 300]]
+    bad = _write(tmp_path / "back.csv", header, _set_column(header, rows, "t", t))
+    line = _error_line(capsys, [str(bad)])
+    assert "back.csv" in line and "'t' row 302" in line and "does not increase" in line
+
+
+def test_irregular_time(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A sample 2 % late (beyond the 1 % tolerance) is refused with its row; 0.5 % is accepted by validation."""
+    header, rows = _table(good_csv)
+    t = _column(header, rows, "t")
+    ts = float(np.median(np.diff(t)))
+    late = t.copy()
+    late[500] += 0.02 * ts
+    bad = _write(tmp_path / "jitter.csv", header, _set_column(header, rows, "t", late))
+    line = _error_line(capsys, [str(bad)])
+    assert "jitter.csv" in line and "'t' row 501" in line and "within 1 %" in line
+    from furuta_pin.identify.data import read_log
+
+    ok = t.copy()
+    ok[500] += 0.005 * ts
+    assert read_log(_write(tmp_path / "ok.csv", header, _set_column(header, rows, "t", ok))).n == len(rows)
+
+
+def test_too_few_samples(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """499 samples are refused (at least 500 are needed)."""
+    header, rows = _table(good_csv)
+    bad = _write(tmp_path / "few.csv", header, rows[:499])
+    line = _error_line(capsys, [str(bad)])
+    assert "few.csv" in line and "499 samples" in line and "at least 500" in line
+
+
+def test_too_short(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """900 samples over 4.5 s are refused (at least 5 s are needed)."""
+    header, rows = _table(good_csv)
+    bad = _write(tmp_path / "short.csv", header, rows[:901])
+    line = _error_line(capsys, [str(bad)])
+    assert "short.csv" in line and "lasts 4.5 s" in line and "at least 5 s" in line
+
+
+def test_degrees_by_jump(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A hanging pendulum logged in degrees wrapped to [-180, 180) jumps by about 360 at a wrap; the row is named."""
+    header, rows = _table(good_csv)
+    qp = _column(header, rows, "theta_pend")
+    deg = (np.degrees(qp) + 180.0) % 360.0 - 180.0
+    k = int(np.flatnonzero(np.abs(np.diff(deg)) > math.pi)[0]) + 2
+    assert np.ptp(deg) < 360.0 and abs(deg[k - 1] - deg[k - 2]) > 300.0
+    bad = _write(tmp_path / "deg.csv", header, _set_column(header, rows, "theta_pend", deg))
+    line = _error_line(capsys, [str(bad)])
+    assert "deg.csv" in line and f"'theta_pend' row {k}:" in line and "degrees" in line
+
+
+def test_degrees_by_range(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A slow ramp spanning 150 (no jump above pi) is refused because the range exceeds 100."""
+    header, rows = _table(good_csv)
+    ramp = np.linspace(0.0, 150.0, len(rows))
+    bad = _write(tmp_path / "range.csv", header, _set_column(header, rows, "theta_pend", ramp))
+    line = _error_line(capsys, [str(bad)])
+    assert "range.csv" in line and "'theta_pend' spans 150" in line and "degrees" in line
+
+
+def test_urdf_not_furuta(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A one-joint URDF is refused as not a two-joint Furuta rig, naming the file."""
+    urdf = tmp_path / "single.urdf"
+    urdf.write_text(
+        """<?xml version="1.0"?>
+<robot name="single">
+  <link name="base"/>
+  <joint name="j" type="revolute">
+    <parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="10"/>
+  </joint>
+  <link name="arm">
+    <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
+  </link>
+</robot>
+""",
+        encoding="utf-8",
+    )
+    line = _error_line(capsys, [str(good_csv), "--urdf", str(urdf)])
+    assert "single.urdf" in line and "joint" in line
+
+
+def test_unknown_rig(good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An unknown --rig is refused with the list of valid names."""
+    line = _error_line(capsys, [str(good_csv), "--rig", "nonesuch"])
+    assert "'nonesuch'" in line and "hernandez_guzman" in line
+
+
+@pytest.mark.parametrize("value", ["0.9", "abc", "0", "nan"])
+def test_bad_holdout(good_csv: Path, capsys: pytest.CaptureFixture[str], value: str) -> None:
+    """--holdout outside [0.05, 0.6] or not a number is refused in one line naming the option."""
+    line = _error_line(capsys, [str(good_csv), "--holdout", value])
+    assert "--holdout" in line and "[0.05, 0.6]" in line and value in line
+
+
+def test_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A log that does not exist is refused naming the path."""
+    line = _error_line(capsys, [str(tmp_path / "absent.csv")])
+    assert "absent.csv" in line
+
+
+@pytest.fixture(scope="module")
+def full_run(good_csv: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    """One complete CLI run on a copy of the good log with two extra columns, with --report and --plots."""
+    out = tmp_path_factory.mktemp("run")
+    header, rows = _table(good_csv)
+    extra = _write(
+        out / "extra.csv",
+        [*header, "temperature", "note"],
+        [[*r, "21.5", f"s{k}"] for k, r in enumerate(rows)],
+    )
+    digest = hashlib.sha256(extra.read_bytes()).hexdigest()
+    mtime = extra.stat().st_mtime_ns
+    status = main(
+        [
+            str(extra),
+            "--rig",
+            "hernandez_guzman",
+            "--report",
+            str(out / "r.json"),
+            "--plots",
+            str(out / "plots"),
+        ]
+    )
+    return {
+        "status": status,
+        "dir": out,
+        "report": json.loads((out / "r.json").read_text(encoding="utf-8")),
+        "unchanged": hashlib.sha256(extra.read_bytes()).hexdigest() == digest
+        and extra.stat().st_mtime_ns == mtime,
+    }
+
+
+def test_input_never_modified(full_run: dict[str, object]) -> None:
+    """The log's bytes (SHA-256) and modification time are the same after a full run."""
+    assert full_run["status"] == 0
+    assert full_run["unchanged"] is True
+
+
+def test_extra_columns_ignored_and_listed(full_run: dict[str, object]) -> None:
+    """Extra columns, one of them non-numeric, are ignored and listed in ignored_columns."""
+    assert full_run["report"]["ignored_columns"] == ["temperature", "note"]  # type: ignore[index]
+
+
+def test_report_has_issue_fields(full_run: dict[str, object]) -> None:
+    """The JSON report holds every field of the issue, with the log's sample count, period and the effect found."""
+    report = full_run["report"]
+    assert isinstance(report, dict)
+    for key in (
+        "rig",
+        "samples",
+        "ts",
+        "holdout",
+        "nominal_params",
+        "fitted_params",
+        "effects",
+        "error_before",
+        "error_after",
+        "residual",
+        "identifiability",
+        "ignored_columns",
+    ):
+        assert key in report
+    assert report["rig"] == "hernandez_guzman"
+    assert report["samples"] == int(round(LOG_SECONDS / 0.005)) + 1
+    assert report["ts"] == pytest.approx(0.005, rel=1e-9) and report["holdout"] == 0.3
+    keys = {"torque_rmse_arm", "torque_rmse_pend", "sim_rmse_arm", "sim_rmse_pend"}
+    assert set(report["error_before"]) == keys and set(report["error_after"]) == keys
+    assert set(report["residual"]) >= {"whiteness_before", "whiteness_after", "unexplained"}
+    assert [e["name"] for e in report["effects"]] == ["viscous_arm"]
+    effect = report["effects"][0]
+    assert set(effect) >= {"name", "params", "improvement"}
+    assert effect["params"]["b"] == pytest.approx(VISCOUS_B, rel=0.05)
+    assert effect["improvement"] > 0
+    # the improvement is the fall of R = hypot(torque_rmse_arm, torque_rmse_pend) from the refitted rigid model
+    r_refit = math.hypot(report["error_refit"]["torque_rmse_arm"], report["error_refit"]["torque_rmse_pend"])
+    r_after = math.hypot(report["error_after"]["torque_rmse_arm"], report["error_after"]["torque_rmse_pend"])
+    assert effect["improvement"] == pytest.approx(r_refit - r_after, rel=0.05)
+    assert all({"combination", "resolution"} <= set(i) for i in report["identifiability"])
+
+
+def test_plots_written(full_run: dict[str, object]) -> None:
+    """--plots writes the four figures (residual vs time, vs arm velocity, vs features, simulated angles) as PNG."""
+    plots = Path(full_run["dir"]) / "plots"  # type: ignore[arg-type]
+    names = ("residual_time.png", "residual_velocity.png", "residual_features.png", "simulation.png")
+    digests = set()
+    for name in names:
+        data = (plots / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+        digests.add(hashlib.sha256(data).hexdigest())
+    assert len(digests) == 4
+
+
+def test_summary_printed(good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The printed summary names the effect found with its parameter and says whether anything remains."""
+    assert main([str(good_csv), "--no-sim"]) == 0
+    out = capsys.readouterr().out
+    assert "viscous_arm: b = " in out and "nothing detectable remains unexplained" in out

@@ -1,0 +1,221 @@
+"""Identification on simulated logs with effects the tool is not told about (issue 6).
+
+Every log: the textbook rig's encoders (1600 and 4000 counts/rev), 200 Hz, 12 s,
+a PD + multisine excitation about the hanging pendulum, and the true rig off the
+URDF by +10 % pendulum mass, -8 % pendulum COM, +10 % pendulum inertia, -10 % arm
+inertia and +5 % arm length. The clean twin has the same rig, excitation and
+quantisation and no effect; its held-out residual is the floor F.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from furuta_pin import get_rig, load_model
+from furuta_pin.identify.pipeline import identify
+from furuta_pin.identify.report import summary, to_dict
+from furuta_pin.identify.synthetic import SyntheticSpec, generate, true_rig
+
+ERRORS = {
+    "pend_mass": 0.10,
+    "pend_com": -0.08,
+    "pend_inertia": 0.10,
+    "arm_inertia": -0.10,
+    "arm_length": 0.05,
+}
+LUGRE = {"sigma0": 40.0, "sigma1": 0.002, "tau_c": 0.004, "tau_s": 0.010, "v_s": 0.3}
+CASES: dict[str, dict[str, dict[str, float]]] = {
+    "clean": {},
+    "viscous_arm": {"viscous_arm": {"b": 3e-4}},
+    "coulomb_arm": {"coulomb_arm": {"tau_pos": 0.004, "tau_neg": 0.006}},
+    "lugre_arm": {"lugre_arm": LUGRE},
+    "viscous_pendulum": {"viscous_pendulum": {"b": 2e-5}},
+    "torque_gain": {"torque_gain": {"gain": 0.7}},
+    "input_delay": {"input_delay": {"samples": 1.5}},
+    "arm_spring": {"arm_spring": {"k": 0.01, "theta_rest": 0.3}},
+    "pendulum_offset": {"pendulum_offset": {"offset": 0.03}},
+    "base_tilt": {"base_tilt": {"tilt_x": 0.02, "tilt_y": -0.01}},
+    "motor_electrical": {"motor_electrical": {"km": 0.0368, "r": 2.4, "l": 0.03}},
+    "spring+pendulum": {"arm_spring": {"k": 0.01, "theta_rest": 0.3}, "viscous_pendulum": {"b": 2e-5}},
+    "tilt+offset+gain": {
+        "base_tilt": {"tilt_x": 0.02, "tilt_y": -0.01},
+        "pendulum_offset": {"offset": 0.03},
+        "torque_gain": {"gain": 1.4},
+    },
+}
+# The effects the tool must report for each log (motor_electrical's back-emf is its b_emf).
+EXPECTED = {name: set(effects) for name, effects in CASES.items()}
+RIPPLE = (0.004, 6)  # [N m], periods per revolution: outside the library
+
+_CACHE: dict[str, dict[str, object]] = {}
+
+
+def _run(name: str) -> dict[str, object]:
+    if name not in _CACHE:
+        rig = get_rig("hernandez_guzman")
+        ripple = RIPPLE if name == "ripple" else None
+        effects = {} if name == "ripple" else CASES[name]
+        log = generate(SyntheticSpec(duration=12.0, effects=effects, param_errors=ERRORS, ripple=ripple))
+        _CACHE[name] = to_dict(identify(log, load_model(rig), rig))
+    return _CACHE[name]
+
+
+def _R(err: dict[str, float]) -> float:
+    return math.hypot(err["torque_rmse_arm"], err["torque_rmse_pend"])
+
+
+def _params(report: dict[str, object], name: str) -> dict[str, float]:
+    for e in report["effects"]:  # type: ignore[union-attr]
+        if e["name"] == name:
+            return e["params"]
+    raise AssertionError(f"{name} not found; found {[e['name'] for e in report['effects']]}")  # type: ignore[union-attr]
+
+
+def _stribeck_area(p: dict[str, float]) -> float:
+    """The area under the Stribeck excess, integral of (tau_s - tau_c) exp(-(v / v_s)^2) over v > 0 [N m rad/s]."""
+    return (p["tau_s"] - p["tau_c"]) * p["v_s"] * math.sqrt(math.pi) / 2.0
+
+
+def _scale_ratio() -> float:
+    """m1 l1 of the URDF over the true rig's: the scale a torque gain is reported against."""
+    nominal = get_rig("hernandez_guzman")
+    true = true_rig(SyntheticSpec(param_errors=ERRORS))
+    return (nominal.pend_mass * nominal.pend_com) / (true.pend_mass * true.pend_com)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_true_effects_found_and_nothing_spurious(name: str) -> None:
+    """The effects in the log, and only those, are reported (none on the clean log)."""
+    found = {e["name"] for e in _run(name)["effects"]}  # type: ignore[union-attr]
+    assert found == EXPECTED[name]
+
+
+@pytest.mark.parametrize("name", [n for n in CASES if n != "clean"])
+def test_effect_explained(name: str) -> None:
+    """(R_before - R_after) >= 0.95 (R_before - F), with F the clean twin's held-out residual."""
+    report = _run(name)
+    floor = _R(_run("clean")["error_after"])  # type: ignore[arg-type]
+    before, after = _R(report["error_before"]), _R(report["error_after"])  # type: ignore[arg-type]
+    assert before - after >= 0.95 * (before - floor)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_sim_rmse_falls(name: str) -> None:
+    """The open-loop 1 s simulations track the log better after the fit, on both joints."""
+    report = _run(name)
+    for joint in ("sim_rmse_arm", "sim_rmse_pend"):
+        assert report["error_after"][joint] < report["error_before"][joint]  # type: ignore[index]
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_nothing_unexplained_after_fit(name: str) -> None:
+    """After the fit the probe basis predicts less than 30 % of the held-out residual."""
+    assert _run(name)["residual"]["unexplained"] is False  # type: ignore[index]
+
+
+def test_floor_below_one_percent() -> None:
+    """The clean log's held-out residual is at most 1 % of the RMS commanded torque (1600/4000 counts, 200 Hz)."""
+    assert get_rig("hernandez_guzman").counts_per_rev == (1600, 4000)  # 400 and 1000 ppr, x4
+    report = _run("clean")
+    assert report["ts"] == pytest.approx(0.005)
+    assert _R(report["error_after"]) <= 0.01 * report["tau_rms"]  # type: ignore[arg-type, operator]
+
+
+def test_inertial_refit_recovers_parameter_errors() -> None:
+    """The refitted coefficients of the clean log match the true rig's M22 and m1 g l1 within 2 %."""
+    from furuta_pin.identify.base_params import base_parameters, coefficients
+    from furuta_pin.identify.momentum import MomentumRegressor
+
+    true = load_model(true_rig(SyntheticSpec(param_errors=ERRORS)))
+    reg = MomentumRegressor(true)
+    ref = coefficients(base_parameters(true, reg), reg, base_parameters(true, reg).nominal)
+    fitted = _run("clean")["fitted_params"]["coefficients"]  # type: ignore[index]
+    for key in ("M22[1]", "g_pend[sin p]", "M12[cos p]"):
+        assert fitted[key] == pytest.approx(ref[key], rel=0.02)
+
+
+def test_parameters_recovered() -> None:
+    """Each single effect's parameters are recovered within the stated tolerances."""
+    assert _params(_run("viscous_arm"), "viscous_arm")["b"] == pytest.approx(3e-4, rel=0.03)
+    c = _params(_run("coulomb_arm"), "coulomb_arm")
+    assert (c["tau_pos"], c["tau_neg"]) == pytest.approx((0.004, 0.006), rel=0.05)
+    lg = _params(_run("lugre_arm"), "lugre_arm")
+    assert lg["tau_c"] == pytest.approx(LUGRE["tau_c"], rel=0.05)
+    assert lg["tau_s"] == pytest.approx(LUGRE["tau_s"], rel=0.4)
+    # near rest the friction is the reaction, so the log fixes the Stribeck hump's area
+    # (tau_s - tau_c) v_s rather than v_s alone (docs/identification.md)
+    assert _stribeck_area(lg) == pytest.approx(_stribeck_area(LUGRE), rel=0.1)
+    assert _params(_run("viscous_pendulum"), "viscous_pendulum")["b"] == pytest.approx(2e-5, rel=0.05)
+    # the gain is relative to the URDF's inertia scale (identifiability), i.e. 0.7 m1l1_urdf / m1l1_true
+    assert _params(_run("torque_gain"), "torque_gain")["gain"] == pytest.approx(
+        0.7 * _scale_ratio(), rel=0.02
+    )
+    assert _params(_run("input_delay"), "input_delay")["samples"] == pytest.approx(1.5, abs=0.05)
+    s = _params(_run("arm_spring"), "arm_spring")
+    assert s["k"] == pytest.approx(0.01, rel=0.02)
+    assert s["theta_rest"] == pytest.approx(0.3, abs=0.01)
+    assert _params(_run("pendulum_offset"), "pendulum_offset")["offset"] == pytest.approx(0.03, abs=1e-3)
+    # the tilt columns use the URDF's masses: the tilt is off by the static-moment error (here ~10 %)
+    t = _params(_run("base_tilt"), "base_tilt")
+    assert (t["tilt_x"], t["tilt_y"]) == pytest.approx((0.02, -0.01), rel=0.15)
+    me = _params(_run("motor_electrical"), "motor_electrical")
+    assert me["te"] == pytest.approx(0.03 / 2.4, rel=0.1)
+    assert me["b_emf"] == pytest.approx(0.0368**2 / 2.4, rel=0.05)
+
+
+def test_combinations_recovered() -> None:
+    """Parameters of the combined logs match the single-effect tolerances."""
+    sp = _run("spring+pendulum")
+    assert _params(sp, "arm_spring")["k"] == pytest.approx(0.01, rel=0.02)
+    assert _params(sp, "viscous_pendulum")["b"] == pytest.approx(2e-5, rel=0.05)
+    tog = _run("tilt+offset+gain")
+    assert _params(tog, "torque_gain")["gain"] == pytest.approx(1.4 * _scale_ratio(), rel=0.02)
+    assert _params(tog, "pendulum_offset")["offset"] == pytest.approx(0.03, abs=1.5e-3)
+    assert _params(tog, "base_tilt")["tilt_x"] == pytest.approx(0.02, rel=0.15)
+
+
+def test_ripple_outside_library_is_unexplained() -> None:
+    """A torque ripple periodic in the arm angle leaves structure: unexplained, and the summary says so."""
+    report = _run("ripple")
+    assert report["residual"]["unexplained"] is True  # type: ignore[index]
+    assert report["residual"]["whiteness_after"] < 0.7  # type: ignore[index]
+    assert "UNEXPLAINED" in summary(report)
+
+
+def test_identifiability_listed() -> None:
+    """The two structural ambiguities are listed; with a gain the scale is held at the URDF's."""
+    items = _run("torque_gain")["identifiability"]
+    combos = [i["combination"] for i in items]  # type: ignore[union-attr]
+    assert any("torque_gain" in c for c in combos) and any("pendulum_offset" in c for c in combos)
+    assert _run("torque_gain")["fitted_params"]["scale"] == pytest.approx(1.0, abs=1e-9)  # type: ignore[index]
+
+
+def test_report_fields() -> None:
+    """The report has the issue's fields, with the sample count and period of the log."""
+    report = _run("viscous_arm")
+    for key in (
+        "rig",
+        "samples",
+        "ts",
+        "holdout",
+        "nominal_params",
+        "fitted_params",
+        "effects",
+        "error_before",
+        "error_after",
+        "residual",
+        "identifiability",
+        "ignored_columns",
+    ):
+        assert key in report
+    assert report["samples"] == 2401 and report["holdout"] == 0.3
+    assert set(report["error_before"]) == {
+        "torque_rmse_arm",
+        "torque_rmse_pend",
+        "sim_rmse_arm",
+        "sim_rmse_pend",
+    }
+    assert np.isfinite(report["effects"][0]["improvement"]) and report["effects"][0]["improvement"] > 0  # type: ignore[index]
