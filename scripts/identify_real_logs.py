@@ -1,0 +1,304 @@
+"""Convert the real rigs' logs and run ``python -m furuta_pin.identify`` on each (docs/identification_real.md).
+
+Usage::
+
+    python scripts/identify_real_logs.py ../shared/data --out /tmp/real_ident [--groups 3] [--only NAME ...]
+
+Every run goes through the two command lines exactly as a user would type them
+(``python -m furuta_pin.io convert ...`` then ``python -m furuta_pin.identify ...``);
+their printed output, the canonical CSVs, the JSON reports and a summary table
+(``summary.md``, ``summary.json``) are written under ``--out``, never into the
+repository. The BLDC rig has no preset: its URDF is written to ``--out`` from the
+authors' ``pendulum_parameters.yaml`` (read from the data directory at run time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import logging
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["Run", "main", "runs_for"]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One log: its file, the importer's arguments and the model identify is given."""
+
+    name: str
+    path: str  # relative to the data directory
+    fmt: str
+    convert_args: tuple[str, ...] = ()
+    model: str = "--rig=qube_servo2"  # or "bldc_urdf"
+    purpose: str = ""
+    extra: dict[str, str] = field(default_factory=dict)
+
+
+def _tdms_runs(groups: int) -> list[Run]:
+    runs = [
+        Run(
+            f"qube_openloop_traj_{g:03d}",
+            "qube2_lab_tdms/openloop_random.tdms",
+            "qube_tdms",
+            ("--group", f"traj_{g:03d}", "--rig", "qube_servo2"),
+            purpose="open loop, random +-7 V",
+        )
+        for g in range(groups)
+    ]
+    runs.append(
+        Run(
+            "qube_14june_traj_000",
+            "qube2_lab_tdms/14june.tdms",
+            "qube_tdms",
+            ("--group", "traj_000", "--rig", "qube_servo2"),
+            purpose="closed loop",
+        )
+    )
+    return runs
+
+
+_NTNU = [
+    ("log103", "1 V pulse, then free motion", ()),
+    ("log122", "4 V pulse, then free motion", ()),
+    ("log328", "3 V pulse, 10 s", ()),
+    ("log378", "3 V pulse, 10 s", ()),
+    ("log201", "+-0.5 V varying input", ()),
+    ("log211", "+-0.5 V varying input", ()),
+    ("log12", "long free swing, no input (168 s)", ("--dt", "0.005")),
+    ("log352", "closed-loop learned policy, +-6 V", ()),
+    ("log383", "closed-loop learned policy, +-6 V, 20 s", ()),
+    ("log369", "closed-loop policy spinning the pendulum", ()),
+]
+
+_BLDC = [
+    ("hardware_signal_response", "+-0.3 multi-level signal", ()),
+    ("hardware_step_response_01", "voltage steps", ()),
+    ("hardware_step_response_0575", "voltage steps", ()),
+    ("hardware_step_response_2V", "2 V step", ()),
+    ("hardware_step_response_5V", "5 V step", ()),
+    ("hardware_sin_response_1V_1s", "1 V sine, 1 s period", ()),
+    ("hardware_sin_response_2V_1s", "2 V sine, 1 s period", ()),
+    ("hardware_sin_response_4V_1s", "4 V sine, 1 s period", ()),
+    ("oscillations", "free swings, no command topic", ("--zero-input",)),
+    ("hardware_pure_joint1_oscillations", "pendulum swings with the arm fixed", ("--zero-input",)),
+]
+
+
+def _bldc_params(data: Path) -> dict[str, float]:
+    """The ``key: value`` numbers of the BLDC rig's ROS parameter file (comments skipped)."""
+    out: dict[str, float] = {}
+    for line in (data / "bldc_furuta_csv" / "pendulum_parameters.yaml").read_text().splitlines():
+        key, sep, value = line.split("#", 1)[0].partition(":")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            continue
+    return out
+
+
+def _bldc_runs(data: Path) -> list[Run]:
+    try:
+        p = _bldc_params(data)
+        motor = ("--km", repr(p["Kt"]), "--rm", repr(p["R"]), "--kb", repr(p["Kemf"]))
+    except (OSError, KeyError):
+        motor = ()
+    # The pendulum encoder counts opposite to the package on every driven BLDC log whose direction
+    # test is conclusive; --flip-pend applies that to the driven logs where it is not. The two logs
+    # without input were recorded with another zero (hanging reads pi in one): they keep the test.
+    return [
+        Run(
+            f"bldc_{n}",
+            f"bldc_furuta_csv/{n}.csv",
+            "plotjuggler_ros2",
+            (*motor, *a) if "--zero-input" in a else (*motor, "--flip-pend", *a),
+            "bldc_urdf",
+            why,
+        )
+        for n, why, a in _BLDC
+    ]
+
+
+def runs_for(data: Path, groups: int) -> list[Run]:
+    """All runs, in the order of the write-up."""
+    ntnu = [
+        Run(
+            f"ntnu_{n}",
+            f"qube2_ntnu_csv/{n}.csv",
+            "ntnu_csv",
+            ("--rig", "qube_servo2", "--drop-glitches", *a),
+            purpose=why,
+        )
+        for n, why, a in _NTNU
+    ]
+    return [*_tdms_runs(groups), *ntnu, *_bldc_runs(data)]
+
+
+def write_bldc_urdf(data: Path, out: Path) -> Path:
+    """The BLDC rig's URDF from the authors' Cazzolato-Prime parameters.
+
+    ``J1``, ``J2`` are taken as the links' inertias about their centres of mass (Cazzolato
+    and Prime 2011, eq. 1), so the arm's inertia about the motor axis is ``J1 + m1 l1^2``;
+    the pendulum is slender (``(J2, J2, 0)``).
+    """
+    from furuta_pin.description import write_urdf
+    from furuta_pin.rig import Rig
+
+    p = _bldc_params(data)
+    rig = Rig(
+        name="bldc_macstepien",
+        arm_inertia=p["J1"] + p["m1"] * p["l1"] ** 2,
+        arm_length=p["L1"],
+        arm_mass=p["m1"],
+        arm_com=p["l1"],
+        pend_mass=p["m2"],
+        pend_com=p["l2"],
+        pend_length=p["L2"],
+        pend_inertia=(p["J2"], p["J2"], 0.0),
+        ts=0.002,
+        encoder_ppr=(2048, 2048),
+        quadrature=4,
+        motor_km=p["Kt"],
+        motor_r=p["R"],
+    )
+    path = out / "bldc_macstepien.urdf"
+    path.write_text(write_urdf(rig))
+    return path
+
+
+def _call(fn, argv: list[str]) -> tuple[int, str, str]:  # noqa: ANN001 - a CLI main
+    so, se = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(so), contextlib.redirect_stderr(se):
+        rc = fn(argv)
+    return rc, so.getvalue(), se.getvalue()
+
+
+def run_one(run: Run, data: Path, out: Path, urdf: Path | None, holdout: float) -> dict[str, object]:
+    """Convert and identify one log; returns the summary row."""
+    from furuta_pin.identify.__main__ import main as identify_main
+    from furuta_pin.io.__main__ import main as io_main
+
+    src = data / run.path
+    row: dict[str, object] = {"name": run.name, "source": run.path, "purpose": run.purpose}
+    if not src.is_file():
+        row["status"] = f"skipped: {src} absent"
+        return row
+    csv_path = out / f"{run.name}.csv"
+    argv = ["convert", str(src), "--format", run.fmt, "--out", str(csv_path), *run.convert_args]
+    rc, so, se = _call(io_main, argv)
+    (out / f"{run.name}.convert.txt").write_text(so + se)
+    row["convert_cmd"] = "python -m furuta_pin.io " + " ".join(argv)
+    row["notes"] = [line.strip()[6:] for line in so.splitlines() if line.strip().startswith("note:")]
+    if rc != 0:
+        row["status"] = "convert rejected"
+        row["error"] = se.strip().splitlines()[-1] if se.strip() else f"exit {rc}"
+        return row
+    model = ["--urdf", str(urdf)] if run.model == "bldc_urdf" and urdf else [run.model]
+    report = out / f"{run.name}.json"
+    plots = out / f"{run.name}_plots"
+    argv = [str(csv_path), *model, "--report", str(report), "--plots", str(plots), "--holdout", str(holdout)]
+    start = time.perf_counter()
+    rc, so, se = _call(identify_main, argv)
+    if rc != 0 and "diverged" in se:
+        # identify aborts the whole run when one open-loop window diverges; keep that error and
+        # rerun without the simulations, so that the torque-residual findings are still reported
+        row["sim_error"] = se.strip().splitlines()[-1]
+        i = argv.index("--plots")
+        argv[i : i + 2] = ["--no-sim"]  # the plots simulate too
+        rc, so, se = _call(identify_main, argv)
+    row["identify_seconds"] = round(time.perf_counter() - start, 1)
+    row["identify_cmd"] = "python -m furuta_pin.identify " + " ".join(argv)
+    (out / f"{run.name}.identify.txt").write_text(so + se)
+    if rc != 0:
+        row["status"] = "identify rejected"
+        row["error"] = se.strip().splitlines()[-1] if se.strip() else f"exit {rc}"
+        return row
+    rep = json.loads(report.read_text())
+    row["status"] = "ok (--no-sim: " + str(row["sim_error"]) + ")" if "sim_error" in row else "ok"
+    for key in (
+        "samples",
+        "ts",
+        "effects",
+        "error_before",
+        "error_after",
+        "residual",
+        "fitted_params",
+        "identifiability",
+    ):
+        row[key] = rep.get(key)
+    row["summary"] = so
+    return row
+
+
+def _fmt(x: object) -> str:
+    return f"{x:.3g}" if isinstance(x, (int, float)) else "-"
+
+
+def summary_table(rows: list[dict[str, object]]) -> str:
+    """A markdown table of the runs."""
+    head = (
+        "| log | status | samples | effects found (params) | torque rmse arm before -> after [N m] | "
+        "pend before -> after [N m] | sim arm before -> after [rad] | unexplained |\n|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in rows:
+        if not str(r.get("status", "")).startswith("ok"):
+            lines.append(f"| {r['name']} | {r.get('status')}: {r.get('error', '')} | | | | | | |")
+            continue
+        b, a = r["error_before"], r["error_after"]  # type: ignore[index]
+        eff = "; ".join(
+            f"{e['name']} ({', '.join(f'{k}={_fmt(v)}' for k, v in e['params'].items())})"
+            for e in r["effects"]  # type: ignore[union-attr]
+        )
+        lines.append(
+            f"| {r['name']} | {r['status']} | {r['samples']} | {eff or 'none'} | {_fmt(b['torque_rmse_arm'])} -> {_fmt(a['torque_rmse_arm'])} | "  # type: ignore[index]
+            f"{_fmt(b['torque_rmse_pend'])} -> {_fmt(a['torque_rmse_pend'])} | "  # type: ignore[index]
+            f"{_fmt(b['sim_rmse_arm'])} -> {_fmt(a['sim_rmse_arm'])} | {r['residual']['unexplained']} |"  # type: ignore[index]
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; returns the exit status."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("data", help="the shared data directory (../shared/data)")
+    p.add_argument("--out", required=True, help="output directory (outside the repository)")
+    p.add_argument("--groups", type=int, default=3, help="openloop_random TDMS groups to run (default 3)")
+    p.add_argument("--holdout", type=float, default=0.3, help="identify's hold-out fraction (default 0.3)")
+    p.add_argument("--only", nargs="*", help="run only these names")
+    args = p.parse_args(argv)
+    data, out = Path(args.data), Path(args.out)
+    if not data.is_dir():
+        print(f"error: {data}: no such data directory", file=sys.stderr)
+        return 2
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"error: {out}: cannot create the output directory ({exc.strerror})", file=sys.stderr)
+        return 2
+    logging.basicConfig(handlers=[logging.NullHandler()])  # the CLIs' own logging stays quiet here
+    urdf = (
+        write_bldc_urdf(data, out)
+        if (data / "bldc_furuta_csv" / "pendulum_parameters.yaml").is_file()
+        else None
+    )
+    rows = []
+    for run in runs_for(data, args.groups):
+        if args.only and run.name not in args.only:
+            continue
+        row = run_one(run, data, out, urdf, args.holdout)
+        rows.append(row)
+        print(f"{run.name}: {row.get('status')} {row.get('error', '')}", flush=True)
+    (out / "summary.json").write_text(json.dumps(rows, indent=1, default=str))
+    (out / "summary.md").write_text(summary_table(rows))
+    print(f"wrote {out / 'summary.md'} and {out / 'summary.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
