@@ -11,7 +11,7 @@ second (one state advanced by one 1 ms sample), all measured in this process:
 * ``mujoco loop``: MuJoCo ``mj_step`` with the same LQR called from Python each
   sample (on ``--loop-states`` states);
 * ``fast [numba], supervisor``: the same grid shifted to the hanging state, under the
-  default controller of the registry (swing-up (15.10), catch, Table 15.3a) as the
+  default controller of the registry (swing-up (15.10), catch window, Table 15.3a) as the
   vectorised :class:`furuta_pin.fast.SupervisorPolicy` (a success map);
 * ``mujoco.rollout`` cannot run a state-feedback controller: it replays open-loop
   controls, and an actuator's force depends only on its own joint, while
@@ -130,9 +130,8 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    from furuta_pin.controllers.lqr import LQR
-
     from furuta_pin import PRESETS, load_model
+    from furuta_pin.controllers.lqr import LQR
     from furuta_pin.fast import FastDynamics, ZeroPolicy, has_numba, policy_from_controller, rollout
     from furuta_pin.simulator import SimConfig, Simulator
 

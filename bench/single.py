@@ -2,8 +2,8 @@
 
 The scenario: the default scenario of :mod:`furuta_pin.scenario` (the textbook rig
 from ``x0 = (0, pi - 0.1, 0, 0)`` under the registry's default controller: the
-supervisor with the textbook swing-up (15.10), the catch test of Fig. 15.8 and the
-Table 15.3a stabiliser), but for 10 s, with control at 1 kHz, RK4 at 1 ms, exact
+supervisor ``textbook_window``: the textbook swing-up (15.10), the catch window
+``|e| < 0.3 rad``, ``|de| < 4 rad/s`` and the Table 15.3a stabiliser), but for 10 s, with control at 1 kHz, RK4 at 1 ms, exact
 measurement (no encoders, so that all three runs see the same state) and the
 rig's torque limit. The same model and the same
 controller object run three ways, the control law called from Python at every
@@ -51,7 +51,8 @@ AGREE_TOL = 1e-6  # the issue's final-state agreement, package vs MuJoCo
 def make(name: str | None, model: Any) -> Any:
     """The registry's controller ``name`` (default: :data:`~furuta_pin.controllers.registry.DEFAULT_CONTROLLER`).
 
-    The default is the supervisor with the textbook swing-up (15.10) and the Table 15.3a stabiliser.
+    The default is the supervisor with the textbook swing-up (15.10), the catch window and the
+    Table 15.3a stabiliser.
     """
     from furuta_pin.controllers.registry import DEFAULT_CONTROLLER, make_controller
 

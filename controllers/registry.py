@@ -45,7 +45,9 @@ __all__ = [
     "table_15_3a",
 ]
 
-DEFAULT_CONTROLLER = "textbook"
+#: The default scenario's controller: (15.10) + Table 15.3a caught in the window
+#: :data:`~furuta_pin.controllers.supervisor.DEFAULT_REGION` (docs/simulation.md, "The default scenario").
+DEFAULT_CONTROLLER = "textbook_window"
 
 T = TypeVar("T")
 
@@ -92,11 +94,11 @@ def _params(model: FurutaModel) -> Params:
 
 
 def _textbook(
-    gains: TextbookGains, catch: str | CatchRegion, fallback: float | None
+    gains: TextbookGains, catch: str | CatchRegion, fallback: float | None, name: str
 ) -> Callable[[FurutaModel], Controller]:
     def make(model: FurutaModel) -> Controller:
         sw = TextbookSwingUp(_params(model), gains, model=model)
-        return Supervisor(sw, table_15_3a(model), catch=catch, fallback=fallback, name="textbook")  # type: ignore[arg-type]
+        return Supervisor(sw, table_15_3a(model), catch=catch, fallback=fallback, name=name)  # type: ignore[arg-type]
 
     return make
 
@@ -124,7 +126,8 @@ SPEED_GRADIENT_GAINS: dict[str, dict[str, float]] = {
 }
 
 #: (15.10) gains and catch test of the ``textbook`` entry per rig; other rigs use the textbook rig's.
-#: On acosta: K_E = 1000, k_w = 1, k_d = 0.5, k_th = 2, x4, and the catch window.
+#: On acosta: K_E = 1000, k_w = 1, k_d = 0.5, k_th = 2, x4, and the catch window. The
+#: ``textbook_window`` entry (the default) takes the gains and always the catch window.
 TEXTBOOK_SETTINGS: dict[str, tuple[TextbookGains, str | CatchRegion]] = {
     "hernandez_guzman": (DEFAULT_TEXTBOOK_GAINS, "simulation"),
     "acosta": (TextbookGains(kE=1000.0, kw=1.0, kd=0.5, kth=2.0, output_factor=4.0), DEFAULT_REGION),
@@ -141,9 +144,14 @@ def _for_rig(table: dict[str, T], model: FurutaModel) -> T:
     return table.get(name, table[DEFAULT_RIG])
 
 
-def _textbook_default(model: FurutaModel) -> Controller:
+def _textbook_per_rig(model: FurutaModel) -> Controller:
     gains, catch = _for_rig(TEXTBOOK_SETTINGS, model)
-    return _textbook(gains, catch, DEFAULT_FALLBACK)(model)
+    return _textbook(gains, catch, DEFAULT_FALLBACK, "textbook")(model)
+
+
+def _textbook_window(model: FurutaModel) -> Controller:
+    gains, _ = _for_rig(TEXTBOOK_SETTINGS, model)
+    return _textbook(gains, DEFAULT_REGION, DEFAULT_FALLBACK, "textbook_window")(model)
 
 
 def _smooth(model: FurutaModel) -> Controller:
@@ -154,20 +162,21 @@ def _smooth(model: FurutaModel) -> Controller:
 
 
 REGISTRY: dict[str, ControllerEntry] = {
-    "textbook": ControllerEntry(
-        _textbook_default,
-        "(15.10) swing-up, K_E=480 k_w=1 k_d=1.5 k_th=2 x4, + Table 15.3a; catch test of Fig. 15.8 (default)",
-    ),
     "textbook_window": ControllerEntry(
-        _textbook(DEFAULT_TEXTBOOK_GAINS, DEFAULT_REGION, DEFAULT_FALLBACK),
-        "the default's (15.10) gains and Table 15.3a, caught in the window |e| < 0.3 rad, |de| < 4 rad/s",
+        _textbook_window,
+        "(15.10) swing-up, K_E=480 k_w=1 k_d=1.5 k_th=2 x4, + Table 15.3a; catch window |e| < 0.3 rad, "
+        "|de| < 4 rad/s (default)",
+    ),
+    "textbook": ControllerEntry(
+        _textbook_per_rig,
+        "the default's (15.10) gains and Table 15.3a, caught by the Fig. 15.8 test (on acosta: the window)",
     ),
     "textbook_fig15_8": ControllerEntry(
-        _textbook(TextbookGains.fig_15_8(), "simulation", None),
+        _textbook(TextbookGains.fig_15_8(), "simulation", None, "textbook_fig15_8"),
         "(15.10) with the Fig. 15.8 gains K_E=1900 k_w=1 k_d=3 k_th=3, + Table 15.3a, latched",
     ),
     "textbook_experiment": ControllerEntry(
-        _textbook(TextbookGains.experiment_15_7(), "experiment", None),
+        _textbook(TextbookGains.experiment_15_7(), "experiment", None, "textbook_experiment"),
         "(15.10) with the section 15.7 gains K_E=480 k_th=17 x5.8, + Table 15.3a, the C++ catch test",
     ),
     "astrom": ControllerEntry(

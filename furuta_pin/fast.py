@@ -41,8 +41,8 @@ Rollouts. :func:`rollout` runs the sampled closed loop of the simulator
 is evaluated at each sample ``Ts`` on the true state, the clipped torque is held,
 and the plant is integrated with ``n`` fixed RK4 substeps. The policies are
 vectorised: :class:`ZeroPolicy`, :class:`StateFeedbackPolicy` and
-:class:`SupervisorPolicy` (the textbook swing-up (15.10) + the catch test of
-section 15.7 + state feedback, mirroring
+:class:`SupervisorPolicy` (the textbook swing-up (15.10) + the catch test of Fig. 15.8,
+of the C++ listing (section 15.10) or a ``CatchRegion`` window + state feedback, mirroring
 :class:`furuta_pin.controllers.supervisor.Supervisor`). Any other vectorised
 callable ``policy(t, X) -> U`` also works (numpy backend).
 """
@@ -53,13 +53,16 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import ControllerError, SimulationError
 from .model import FurutaModel
+
+if TYPE_CHECKING:  # the controllers import lazily at run time (see policy_from_controller)
+    from .controllers.supervisor import CatchRegion
 
 __all__ = [
     "EXACT_TOL",
@@ -229,9 +232,13 @@ def _np_acc(
 # ------------------------------------------------------------------ numba kernels
 # Policy kinds of the compiled rollout.
 _ZERO, _FEEDBACK, _SUPERVISOR = 0, 1, 2
-# Layout of the policy parameter vector (see _policy_params).
-_P_K, _P_XREF, _P_GAINS, _P_TB, _P_CATCH, _P_FALLBACK = 0, 4, 8, 13, 19, 20
-_N_PARAMS = 21
+# Catch tests of the compiled supervisor (the value at _P_CATCH).
+_CATCH_SIMULATION, _CATCH_EXPERIMENT, _CATCH_REGION = 0.0, 1.0, 2.0
+# Layout of the policy parameter vector (see the policies' params()): K, x_ref, the (15.10)
+# gains, the (15.9) parameters, the catch test, the fallback angle, and the CatchRegion
+# window (angle, rate, arm rate).
+_P_K, _P_XREF, _P_GAINS, _P_TB, _P_CATCH, _P_FALLBACK, _P_WINDOW = 0, 4, 8, 13, 19, 20, 21
+_N_PARAMS = 24
 
 if _HAS_NUMBA:
 
@@ -321,8 +328,10 @@ if _HAS_NUMBA:
                 e = p - tgt
                 if prm[19] == 0.0:
                     caught = math.sqrt(3.0 * e * e + 0.1 * vp * vp) < 0.2
-                else:
+                elif prm[19] == 1.0:
                     caught = 3.0 * e * e + vp * vp < 0.05
+                else:  # CatchRegion: |e| < angle, |de| < rate, |d theta_arm| < arm rate
+                    caught = abs(e) < prm[21] and abs(vp) < prm[22] and abs(va) < prm[23]
                 if caught:
                     mode = 1
                     target = tgt
@@ -356,7 +365,7 @@ if _HAS_NUMBA:
 
     @_nb.njit(parallel=True, cache=True)
     def _nb_rollout(
-        c, level, X0, kind, prm, ts, n_samples, n_sub, lim, every, traj, U, modes, targets
+        c, level, X0, kind, prm, ts, n_samples, n_sub, lim, every, traj, U, modes, targets, t_catch
     ):  # pragma: no cover - compiled
         h = ts / n_sub
         for i in _nb.prange(X0.shape[0]):
@@ -366,7 +375,10 @@ if _HAS_NUMBA:
             r = 0
             for k in range(n_samples + 1):
                 t = k * ts
+                before = mode
                 u, mode, target = _nb_policy(kind, prm, t, a, p, va, vp, mode, target)
+                if before == 0 and mode == 1:
+                    t_catch[i] = t
                 u = min(max(u, -lim), lim)
                 if k % every == 0 or k == n_samples:
                     traj[i, r, 0] = a
@@ -583,19 +595,28 @@ class StateFeedbackPolicy:
 
 
 class SupervisorPolicy:
-    """Swing-up (15.10) until the catch test of section 15.7 holds, then state feedback (latched).
+    """Swing-up (15.10) until a catch test holds, then state feedback (latched, or with fallback).
 
     Mirrors :class:`furuta_pin.controllers.supervisor.Supervisor` with a
     :class:`~furuta_pin.controllers.swingup_textbook.TextbookSwingUp` (``form="printed"``)
-    and a :class:`~furuta_pin.controllers.base.StateFeedback` stabiliser.
+    and a :class:`~furuta_pin.controllers.base.StateFeedback` stabiliser. The catch tests
+    are the supervisor's: Fig. 15.8's ``sqrt(3 e^2 + 0.1 de^2) < 0.2``, the C++ listing's
+    ``3 e^2 + de^2 < 0.05`` (section 15.10), or a
+    :class:`~furuta_pin.controllers.supervisor.CatchRegion` window ``|e| < angle``,
+    ``|de| < rate``, ``|d theta_arm| < arm_rate``.
 
     Args:
         params: the (15.9) parameters ``(I0, L0, m1, l1, J1, g)`` of the swing-up law.
         gains: ``(kE, kw, kd, kth, output_factor)`` of (15.10).
         K: the stabiliser's gain; ``x_ref`` its reference (default the origin).
-        catch: ``"simulation"`` (Fig. 15.8) or ``"experiment"`` (C++ listing).
+        catch: ``"simulation"`` (Fig. 15.8), ``"experiment"`` (C++ listing), ``"region"``
+            (:data:`~furuta_pin.controllers.supervisor.DEFAULT_REGION`) or a ``CatchRegion``.
         fallback: return to swing-up beyond this pendulum error [rad]; ``None`` latches.
         x_ref: the stabiliser's reference state.
+
+    Attributes:
+        catch: the catch test as given.
+        window: ``(angle [rad], rate [rad/s], arm_rate [rad/s])`` of a window test, else ``None``.
     """
 
     kind = _SUPERVISOR
@@ -605,12 +626,25 @@ class SupervisorPolicy:
         params: tuple[float, float, float, float, float, float],
         gains: tuple[float, float, float, float, float],
         K: np.ndarray,
-        catch: str = "simulation",
+        catch: str | CatchRegion = "simulation",
         fallback: float | None = None,
         x_ref: np.ndarray | None = None,
     ) -> None:
-        if catch not in ("simulation", "experiment"):
-            raise ControllerError(f"unknown catch test {catch!r}; valid: simulation, experiment")
+        from .controllers.supervisor import DEFAULT_REGION, CatchRegion
+
+        region = DEFAULT_REGION if isinstance(catch, str) and catch == "region" else catch
+        if isinstance(region, CatchRegion):
+            self.window: tuple[float, float, float] | None = (
+                float(region.angle),
+                float(region.rate),
+                float(region.arm_rate),
+            )
+        elif isinstance(catch, str) and catch in ("simulation", "experiment"):
+            self.window = None
+        else:
+            raise ControllerError(
+                f"unknown catch test {catch!r}; valid: simulation, experiment, region or a CatchRegion"
+            )
         if fallback is not None and not (math.isfinite(fallback) and fallback > 0):
             raise ControllerError(f"Supervisor 'fallback' must be an angle > 0 rad or None, got {fallback!r}")
         self.stabiliser = StateFeedbackPolicy(K, x_ref)
@@ -626,9 +660,22 @@ class SupervisorPolicy:
         prm = self.stabiliser.params()
         prm[_P_GAINS : _P_GAINS + 5] = self.gains
         prm[_P_TB : _P_TB + 6] = self.tb
-        prm[_P_CATCH] = 0.0 if self.catch == "simulation" else 1.0
+        if self.window is not None:
+            prm[_P_CATCH] = _CATCH_REGION
+            prm[_P_WINDOW : _P_WINDOW + 3] = self.window
+        else:
+            prm[_P_CATCH] = _CATCH_SIMULATION if self.catch == "simulation" else _CATCH_EXPERIMENT
         prm[_P_FALLBACK] = 0.0 if self.fallback is None else self.fallback
         return prm
+
+    def caught(self, e: np.ndarray, de: np.ndarray, arm_rate: np.ndarray) -> np.ndarray:
+        """The catch test on pendulum errors ``e`` [rad], their rates ``de`` and the arm rates [rad/s]."""
+        if self.window is not None:
+            angle, rate, arm = self.window
+            return (np.abs(e) < angle) & (np.abs(de) < rate) & (np.abs(arm_rate) < arm)
+        if self.catch == "simulation":
+            return np.sqrt(3.0 * e * e + 0.1 * de * de) < 0.2
+        return 3.0 * e * e + de * de < 0.05
 
     def swing_up(self, X: np.ndarray) -> np.ndarray:
         """The torque of (15.10) (times the output factor) for states ``X`` (N, 4)."""
@@ -659,12 +706,7 @@ class SupervisorPolicy:
             mode[fell] = 0
         swinging = mode == 0
         tgt = TWO_PI * np.floor(X[:, 1] / TWO_PI + 0.5)
-        e, de = X[:, 1] - tgt, X[:, 3]
-        if self.catch == "simulation":
-            caught = np.sqrt(3.0 * e * e + 0.1 * de * de) < 0.2
-        else:
-            caught = 3.0 * e * e + de * de < 0.05
-        new = swinging & caught
+        new = swinging & self.caught(X[:, 1] - tgt, X[:, 3], X[:, 2])
         mode[new] = 1
         target[new] = tgt[new]
         Z = X.copy()
@@ -685,7 +727,8 @@ def policy_from_controller(controller: object) -> Policy:
     Supported: :class:`~furuta_pin.controllers.base.StateFeedback` (and the LQR family),
     and :class:`~furuta_pin.controllers.supervisor.Supervisor` of a
     :class:`~furuta_pin.controllers.swingup_textbook.TextbookSwingUp` (``form="printed"``)
-    and a state-feedback stabiliser.
+    and a state-feedback stabiliser, with any of the supervisor's catch tests (the two
+    textbook tests or a :class:`~furuta_pin.controllers.supervisor.CatchRegion`).
 
     Raises:
         ControllerError: the controller has no vectorised equivalent.
@@ -733,6 +776,8 @@ class BatchResult:
         u: held torques from each recorded sample [N m], shape (N, R).
         mode: final mode per state (0 swing-up / free, 1 balance), shape (N,).
         target: final upright target of the pendulum per state [rad], shape (N,).
+        t_catch: time of the last catch (mode 0 -> 1) per state [s], NaN if never caught, shape (N,)
+            (the supervisor's ``t_catch``).
         backend: the backend that ran it.
     """
 
@@ -741,6 +786,7 @@ class BatchResult:
     u: np.ndarray  # [N m]
     mode: np.ndarray
     target: np.ndarray  # [rad]
+    t_catch: np.ndarray  # [s]
     backend: str
 
     @property
@@ -807,10 +853,11 @@ def rollout(
     U = np.empty((N, rows))
     modes = np.zeros(N, dtype=np.int64)
     targets = np.zeros(N)
+    t_catch = np.full(N, np.nan)
     builtin = isinstance(policy, (ZeroPolicy, StateFeedbackPolicy, SupervisorPolicy))
     if fast.backend == "numba" and builtin:
         args = (policy.kind, policy.params(), float(ts), n, m, float(saturation), every)
-        _nb_rollout(fast._c, fast._level, X0, *args, traj, U, modes, targets)
+        _nb_rollout(fast._c, fast._level, X0, *args, traj, U, modes, targets, t_catch)
         backend = "numba"
     else:
         h = ts / m
@@ -818,7 +865,9 @@ def rollout(
         state = {"mode": modes, "target": targets}
         r = 0
         for k in range(n + 1):
+            before = modes.copy()
             u = np.asarray(policy(k * ts, X, state), dtype=float)
+            t_catch[(before == 0) & (modes == 1)] = k * ts
             u = np.clip(np.broadcast_to(u, (N,)), -saturation, saturation)
             if k % every == 0 or k == n:
                 traj[:, r], U[:, r] = X, u
@@ -832,4 +881,4 @@ def rollout(
     if not np.all(np.isfinite(traj[:, -1])):
         bad = int(np.argmax(~np.all(np.isfinite(traj[:, -1]), axis=1)))
         raise SimulationError(f"rollout: the state from X0[{bad}] = {X0[bad].tolist()} became non-finite")
-    return BatchResult(t=t, x=traj, u=U, mode=modes, target=targets, backend=backend)
+    return BatchResult(t=t, x=traj, u=U, mode=modes, target=targets, t_catch=t_catch, backend=backend)

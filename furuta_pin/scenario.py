@@ -2,10 +2,12 @@
 
 This is the library behind ``python -m furuta_pin.sim``. The default scenario
 is the textbook rig (``hernandez_guzman``) hanging at rest with a small offset,
-``x0 = (0, pi - 0.1, 0, 0)``, under the default controller (the (15.10)
-swing-up and the Table 15.3a stabiliser through the supervisor), at the rig's
-``Ts = 10 ms``, with the rig's torque limit (``km IM = 0.092 N m``), the rig's
-encoders (1600 and 4000 counts/rev) and backward-difference rates, for 15 s.
+``x0 = (0, pi - 0.1, 0, 0)``, under the default controller ``textbook_window`` (the
+(15.10) swing-up and the Table 15.3a stabiliser through the supervisor, caught in the
+window ``|e| < 0.3 rad``, ``|de| < 4 rad/s``; ``textbook`` is the same law with the
+Fig. 15.8 catch test), at the rig's ``Ts = 10 ms``, with the rig's torque limit
+(``km IM = 0.092 N m``), the rig's encoders (1600 and 4000 counts/rev) and
+backward-difference rates, for 15 s.
 
 "Balanced" means ``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below 0.05 rad
 over the last 2 s of the run.

@@ -100,10 +100,20 @@ def experiment_15_7(duration: float) -> dict:
 def _maps(names: tuple[str, ...], n: int) -> dict:
     """Success maps of registry controllers on the textbook rig, exact and quantised sensors.
 
-    The vectorised supervisor implements the textbook catch tests only, so every map but the
-    default's with exact sensors runs on the simulator backend.
+    Maps with exact sensors of a controller that :func:`furuta_pin.fast.policy_from_controller`
+    vectorises (the textbook supervisors, any catch test) run on the batched backend (equal to the
+    simulator's to 1e-9, ``tests/test_fast.py``); the others on the simulator backend.
     """
     from furuta_pin.controllers.registry import make_controller
+    from furuta_pin.errors import ControllerError
+    from furuta_pin.fast import policy_from_controller
+
+    def vectorises(name: str) -> bool:
+        try:
+            policy_from_controller(make_controller(name, model))
+        except ControllerError:
+            return False
+        return True
 
     model = load_model("hernandez_guzman")
     rig = model.rig
@@ -115,7 +125,7 @@ def _maps(names: tuple[str, ...], n: int) -> dict:
             ("exact", SensorConfig.exact()),
             ("quantised", SensorConfig(counts_per_rev=rig.counts_per_rev)),
         ):
-            backend = "batched" if (name, label) == ("textbook", "exact") else "simulator"
+            backend = "batched" if label == "exact" and vectorises(name) else "simulator"
             maps[name, label] = success_map(
                 model,
                 lambda m, name=name: make_controller(name, m),
@@ -136,7 +146,7 @@ def _fractions(maps: dict) -> dict[str, dict[str, float]]:
 
 
 def default_map(n: int) -> dict:
-    """Success of the default controller, and of the same law in the catch window, near hanging.
+    """Success of the default controller (the catch window) and of the same law with the Fig. 15.8 test.
 
     Writes ``docs/img/success_map.png`` (rows: ``textbook``, ``textbook_window``; columns: sensors).
     """

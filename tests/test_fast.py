@@ -8,12 +8,13 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from furuta_pin.controllers.base import StateFeedback
-from furuta_pin.controllers.lqr import LQR
-from furuta_pin.controllers.supervisor import Supervisor
-from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp
 
 from furuta_pin import PRESETS, SimulationError, load_model
+from furuta_pin.controllers.base import StateFeedback
+from furuta_pin.controllers.lqr import LQR
+from furuta_pin.controllers.registry import make_controller
+from furuta_pin.controllers.supervisor import DEFAULT_REGION, CatchRegion, Supervisor
+from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp
 from furuta_pin.description import load_description, write_urdf
 from furuta_pin.errors import ControllerError
 from furuta_pin.fast import (
@@ -190,6 +191,43 @@ def test_lqr_rollout_matches_the_simulator(backend):
     assert np.abs(res.u).max() == pytest.approx(0.05)
 
 
+def _supervised_rollout_against_simulator(model, sup, X0, cfg, backend) -> list[tuple[int, str]]:
+    """Check the batched rollout of ``sup`` against Simulator.run (exact sensors), start by start.
+
+    States and torques to 1e-9, the final mode, the upright target and the catch time;
+    returns (batched final mode, first simulator mode) per start.
+    """
+    policy = policy_from_controller(sup)
+    assert isinstance(policy, SupervisorPolicy)
+    res = rollout(
+        FastDynamics(model, backend=backend),
+        policy,
+        X0,
+        ts=cfg.ts,
+        duration=cfg.duration,
+        substep=cfg.substep,
+        saturation=cfg.saturation,
+        record_every=1,
+    )
+    assert res.backend == backend
+    modes = []
+    for i, x0 in enumerate(X0):
+        log = Simulator(model, sup, cfg).run(x0)
+        np.testing.assert_array_equal(res.t, log.t)
+        assert np.abs(res.x[i] - log.x).max() < 1e-9
+        assert np.abs(res.u[i] - log.tau).max() < 1e-9
+        assert res.mode[i] == (1 if log.mode[-1] == "balance" else 0)
+        if sup.t_catch is None:
+            assert math.isnan(res.t_catch[i])
+        else:
+            assert res.t_catch[i] == sup.t_catch
+            assert res.t_catch[i] == pytest.approx(log.first_time_in_mode("balance"), abs=1e-12)
+        if res.mode[i]:
+            assert res.target[i] == sup.theta1d
+        modes.append((int(res.mode[i]), log.mode[0]))
+    return modes
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_supervised_swing_up_rollout_matches_the_simulator(backend):
     """Batched swing-up (15.10) + catch + LQR equals the Simulator's Supervisor to 1e-9 over 3 s."""
@@ -202,28 +240,55 @@ def test_supervised_swing_up_rollout_matches_the_simulator(backend):
     # The first state swings for 168 samples and is then caught; the second keeps swinging.
     X0 = np.array([[0.0, 0.3, 0.0, -1.0], [0.0, 2.9, 0.0, 0.0]])
     cfg = SimConfig(ts=0.001, duration=3.0, substep=0.001, saturation=1.0)
-    policy = policy_from_controller(sup)
-    assert isinstance(policy, SupervisorPolicy)
-    res = rollout(
-        FastDynamics(model, backend=backend),
-        policy,
-        X0,
-        ts=cfg.ts,
-        duration=cfg.duration,
-        saturation=cfg.saturation,
-        record_every=1,
-    )
-    modes = []
-    for i, x0 in enumerate(X0):
-        log = Simulator(model, sup, cfg).run(x0)
-        assert np.abs(res.x[i] - log.x).max() < 1e-9
-        assert np.abs(res.u[i] - log.tau).max() < 1e-9
-        assert res.mode[i] == (1 if log.mode[-1] == "balance" else 0)
-        modes.append((int(res.mode[i]), log.mode[0]))
-        if res.mode[i]:
-            assert res.target[i] == sup.theta1d
+    modes = _supervised_rollout_against_simulator(model, sup, X0, cfg, backend)
     # Both branches were exercised: one run was caught after starting in swing-up, one was not.
     assert modes == [(1, "swing_up"), (0, "swing_up")]
+
+
+#: Starts of the window tests: the default scenario's, one caught at the upright 2 pi, one that
+#: does not reach the window in 3 s, one inside the window at t = 0.
+WINDOW_X0 = np.array(
+    [
+        [0.0, math.pi - 0.1, 0.0, 0.0],
+        [0.0, math.pi + 0.05, 0.0, 0.0],
+        [0.0, math.pi - 0.02, 0.0, 0.0],
+        [0.0, 0.2, 0.0, 0.5],
+    ]
+)
+
+
+def _default_loop(model) -> SimConfig:
+    """The default scenario's loop with exact sensors: the rig's Ts and torque limit, 1 ms substeps, 3 s."""
+    return SimConfig(ts=model.rig.ts, duration=3.0, substep=1e-3, saturation=model.rig.torque_limit)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_window_supervisor_rollout_matches_the_simulator(backend):
+    """The registry's textbook_window (CatchRegion 0.3 rad, 4 rad/s) batched equals Simulator.run to 1e-9 over 3 s."""
+    model = load_model("hernandez_guzman")
+    sup = make_controller("textbook_window", model)
+    assert sup.catch == DEFAULT_REGION and sup.fallback is not None
+    modes = _supervised_rollout_against_simulator(model, sup, WINDOW_X0, _default_loop(model), backend)
+    assert modes == [(1, "swing_up"), (1, "swing_up"), (0, "swing_up"), (1, "balance")]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_window_arm_rate_bound_matches_the_simulator_and_delays_the_catch(backend):
+    """CatchRegion(0.3, 4, arm_rate=1) batched equals Simulator.run to 1e-9; the bound postpones the catch."""
+    model = load_model("hernandez_guzman")
+    window = make_controller("textbook_window", model)
+    sup = Supervisor(window.swing_up, window.stabiliser, catch=CatchRegion(0.3, 4.0, 1.0), fallback=0.6)
+    cfg = _default_loop(model)
+    X0 = WINDOW_X0[:2]
+    _supervised_rollout_against_simulator(model, sup, X0, cfg, backend)
+    fast = FastDynamics(model, backend=backend)
+    kw = {"ts": cfg.ts, "duration": cfg.duration, "substep": cfg.substep, "saturation": cfg.saturation}
+    bounded = rollout(fast, policy_from_controller(sup), X0, **kw).t_catch
+    free = rollout(fast, policy_from_controller(window), X0, **kw).t_catch
+    # The bounded window is a subset: never an earlier catch; from the default start (arm faster
+    # than 1 rad/s when the pendulum first enters the window) at least one sample later.
+    assert np.all(np.isfinite(bounded)) and np.all(bounded >= free)
+    assert bounded[0] >= free[0] + cfg.ts - 1e-12
 
 
 def test_numba_and_numpy_rollouts_agree():
@@ -264,6 +329,24 @@ def test_bad_inputs_raise_with_the_field_named():
         StateFeedbackPolicy(np.ones(3))
     with pytest.raises(ControllerError, match="no vectorised policy"):
         policy_from_controller(TextbookSwingUp.from_model(model))
+    with pytest.raises(ControllerError, match="unknown catch test 'nope'"):
+        SupervisorPolicy((1.0,) * 6, (1.0,) * 5, np.ones(4), catch="nope")
+
+
+def test_region_name_is_the_default_window():
+    """catch="region" packs DEFAULT_REGION (0.3 rad, 4 rad/s, no arm bound) as the compiled window test."""
+    pol = SupervisorPolicy((1.0,) * 6, (1.0,) * 5, np.ones(4), catch="region")
+    assert pol.window == (DEFAULT_REGION.angle, DEFAULT_REGION.rate, math.inf)
+    e, de, da = (
+        np.array([0.29, 0.31, 0.0, 0.0]),
+        np.array([3.9, 0.0, 4.1, 0.0]),
+        np.array([0.0, 0.0, 0.0, 50.0]),
+    )
+    assert (
+        pol.caught(e, de, da).tolist()
+        == [DEFAULT_REGION(*v) for v in zip(e, de, da)]
+        == [True, False, False, True]
+    )
 
 
 def test_policy_from_state_feedback_keeps_gain_and_reference():

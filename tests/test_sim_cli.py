@@ -12,11 +12,14 @@ from furuta_pin.log import read_csv
 from furuta_pin.sim import main
 
 
-def test_default_scenario_catches_and_balances(tmp_path, capsys):
-    """The default run catches before 15 s, balances over the last 2 s, and its files agree with --json."""
-    assert main(["--json", "--out", str(tmp_path)]) == 0
+@pytest.mark.parametrize(
+    ("argv", "controller"), [([], "textbook_window"), (["--controller", "textbook"], "textbook")]
+)
+def test_default_scenario_catches_and_balances(argv, controller, tmp_path, capsys):
+    """The default run (and the Fig. 15.8 catch test) catches before 15 s, balances, and its files agree with --json."""
+    assert main([*argv, "--json", "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["rig"] == "hernandez_guzman" and out["controller"] == "textbook"
+    assert out["rig"] == "hernandez_guzman" and out["controller"] == controller
     assert out["caught"] is True and 0 < out["t_catch"] < 15.0 and out["balanced"] is True
     assert out["duration"] == pytest.approx(15.0)
     assert out["max_abs_torque"] <= 0.0368 * 2.5 + 1e-12
@@ -50,7 +53,7 @@ def test_list(capsys):
     ("argv", "message"),
     [
         (["--rig", "nope"], "unknown rig 'nope'; valid names: hernandez_guzman"),
-        (["--controller", "nope"], "unknown controller 'nope'; valid names: textbook"),
+        (["--controller", "nope"], "unknown controller 'nope'; valid names: textbook_window, textbook,"),
         (["--x0", "1,2,3"], "--x0 must be 4 comma-separated numbers"),
         (["--x0", "1,2,3,nan"], "--x0 values must be finite"),
         (["--x0", "1,2,a,4"], "--x0 must be 4 comma-separated numbers"),

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from furuta_pin import load_model
 from furuta_pin.controllers.base import StateFeedback
@@ -35,23 +36,36 @@ def test_largest_recovered_brackets_the_boundary():
     assert ok.tolist() == [True, False]
 
 
-def test_batched_and_simulator_maps_agree():
-    """The batched rollout and the per-state simulator give the same outcomes for state feedback."""
+def _window(model):
+    from furuta_pin.controllers.registry import make_controller
+
+    return make_controller("textbook_window", model)
+
+
+@pytest.mark.parametrize(
+    ("factory", "theta", "duration"),
+    [
+        (_factory, [0.1, 0.4, 0.8], 2.5),
+        # the default controller (swing-up caught in the window) from near hanging
+        (_window, [math.pi - 0.3, math.pi - 0.02, math.pi + 0.3], 4.0),
+    ],
+    ids=["state_feedback", "textbook_window"],
+)
+def test_batched_and_simulator_maps_agree(factory, theta, duration):
+    """The batched rollout and the per-state simulator give the same outcomes (state feedback, the default)."""
     model = load_model("hernandez_guzman")
-    cfg = SimConfig(ts=0.01, duration=2.5, saturation=0.092)
-    theta, rate = [0.1, 0.4, 0.8], [-1.0, 0.0]
-    a = success_map(
-        model, _factory, theta, rate, cfg, backend="batched", n_jobs=1, progress=False, window=1.0
-    )
+    cfg = SimConfig(ts=0.01, duration=duration, saturation=0.092)
+    rate = [-1.0, 0.0]
+    a = success_map(model, factory, theta, rate, cfg, backend="batched", n_jobs=1, progress=False, window=1.0)
     b = success_map(
-        model, _factory, theta, rate, cfg, backend="simulator", n_jobs=1, progress=False, window=1.0
+        model, factory, theta, rate, cfg, backend="simulator", n_jobs=1, progress=False, window=1.0
     )
     np.testing.assert_array_equal(a.success, b.success)
     assert 0 < a.fraction < 1
 
 
 def test_catch_window_widens_the_default_swing_ups_success():
-    """Near hanging the default law caught in the window balances from every start; the Fig. 15.8 test fails some.
+    """Near hanging the default (the law caught in the window) balances from every start; the Fig. 15.8 test fails some.
 
     The window |e| < 0.3, |de| < 4 contains the Fig. 15.8 set sqrt(3 e^2 + 0.1 de^2) < 0.2.
     """
