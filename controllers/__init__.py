@@ -19,6 +19,7 @@ module                    law
 ``smooth``                the smooth switch-free controller of Acosta section 3.3
 ``supervisor``            swing-up to stabiliser by the textbook's catch conditions
 ``friction_compensation`` a LuGre observer that adds the estimated friction torque
+``velocity_observer``     an EKF of the rates (and LuGre state) from encoder angles
 ``registry``              names for the command line
 ========================  ==========================================================
 
@@ -48,6 +49,9 @@ _LAZY = {
     "SmoothController": "smooth",
     "Supervisor": "supervisor",
     "FrictionCompensated": "friction_compensation",
+    "Observed": "velocity_observer",
+    "ObserverConfig": "velocity_observer",
+    "StateObserver": "velocity_observer",
     "make_controller": "registry",
     "controller_names": "registry",
 }

@@ -9,6 +9,15 @@ feedback of ``tau_r``, so that the compensated arm behaves as the conservative m
 The observer state is advanced once per control sample with the exact update
 (:meth:`furuta_pin.plant.friction.LuGreParams.z_step`) over ``ts``, holding the measured
 velocity, so it is stable for any ``sigma0``.
+
+With encoders, the measured rate is a difference of quantised angles (6.1 rad/s steps on
+the ``acosta`` rig) and ``sigma1 dz/dt`` turns it into torque noise of 10 N m and more.
+Given an ``observer`` (:class:`~furuta_pin.controllers.velocity_observer.StateObserver`
+with the LuGre law), the wrapper closes the loop of Fig. 4 in software: an extended
+Kalman filter of the rigid bodies (2.9) plus the bristle state (2.28), driven by the
+applied torque and corrected by the encoder angles, estimates the rates and ``z``; the
+added torque is (2.30) at the estimate, and the inner controller receives the
+estimated state instead of the measured one.
 """
 
 from __future__ import annotations
@@ -18,7 +27,9 @@ import math
 import numpy as np
 
 from furuta_pin.controllers.base import Controller
+from furuta_pin.controllers.velocity_observer import ObserverConfig, StateObserver
 from furuta_pin.errors import ControllerError
+from furuta_pin.model import FurutaModel
 from furuta_pin.plant.friction import LuGreParams
 
 __all__ = ["FrictionCompensated"]
@@ -32,25 +43,66 @@ class FrictionCompensated(Controller):
         friction: the estimated LuGre parameters.
         ts: the control sample period [s].
         gain: fraction of the estimate that is added (1 = full compensation).
+        observer: a state observer with the arm's LuGre law, which then replaces the LuGre
+            observer on the measured rate (``None``: the measured state as it comes).
 
     Attributes:
         estimate: the last friction estimate [N m].
     """
 
-    def __init__(self, inner: Controller, friction: LuGreParams, ts: float, gain: float = 1.0) -> None:
+    def __init__(
+        self,
+        inner: Controller,
+        friction: LuGreParams,
+        ts: float,
+        gain: float = 1.0,
+        observer: StateObserver | None = None,
+    ) -> None:
         if not isinstance(inner, Controller):
             raise ControllerError(f"FrictionCompensated needs a Controller, got {type(inner).__name__}")
         if not (math.isfinite(ts) and ts > 0.0):
             raise ControllerError(f"FrictionCompensated field 'ts' must be > 0 s, got {ts!r}")
         if not (math.isfinite(gain) and gain >= 0.0):
             raise ControllerError(f"FrictionCompensated field 'gain' must be >= 0, got {gain!r}")
+        if observer is not None and not (
+            isinstance(observer, StateObserver) and observer.friction is not None
+        ):
+            raise ControllerError(
+                "FrictionCompensated field 'observer' must be a StateObserver with a LuGre law, "
+                f"got {type(observer).__name__}"
+            )
         self.inner = inner
         self.friction = friction
         self.ts = float(ts)
         self.gain = float(gain)
-        self.name = f"{inner.name}+lugre"
+        self.observer = observer
+        self.name = f"{inner.name}+lugre" + ("+observer" if observer is not None else "")
         self.z = 0.0
         self.estimate = 0.0
+        self._u = 0.0
+
+    @classmethod
+    def with_observer(
+        cls,
+        inner: Controller,
+        model: FurutaModel,
+        friction: LuGreParams,
+        ts: float,
+        quantise: bool = True,
+        **config: object,
+    ) -> FrictionCompensated:
+        """Compensation through the :class:`StateObserver` tuned for the model's rig encoders.
+
+        Args:
+            inner: the controller.
+            model: the model of a rig preset (its encoders and torque limit tune the observer).
+            friction: the estimated LuGre law (the observer's and the compensation's).
+            ts: the control sample period [s].
+            quantise: the encoders quantise the angles (else exact angles).
+            **config: other :class:`ObserverConfig` fields (``accel_std``, ``bristle_std``).
+        """
+        observer = StateObserver(model, ts, ObserverConfig.for_rig(model, quantise, **config), friction)
+        return cls(inner, friction, ts, observer=observer)
 
     @property
     def mode(self) -> str:
@@ -62,6 +114,9 @@ class FrictionCompensated(Controller):
         self.inner.reset()
         self.z = 0.0
         self.estimate = 0.0
+        self._u = 0.0
+        if self.observer is not None:
+            self.observer.reset()
 
     def observe(self, v: float) -> float:
         """Advance the observer by one sample at the measured velocity ``v``; the estimate [N m]."""
@@ -74,5 +129,12 @@ class FrictionCompensated(Controller):
 
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Inner torque plus the friction estimate [N m]."""
-        u = float(self.inner(t, x))
-        return u + self.gain * self.observe(float(x[2]))
+        if self.observer is None:
+            u = float(self.inner(t, x))
+            return u + self.gain * self.observe(float(x[2]))
+        x_hat = self.observer.update(np.asarray(x)[:2], self._u)
+        self.z = float(self.observer.s_hat[4])  # type: ignore[index]
+        self.estimate = self.observer.friction_torque()
+        u = float(self.inner(t, x_hat)) + self.gain * self.estimate
+        self._u = self.observer.clip(u)
+        return u

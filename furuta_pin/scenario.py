@@ -19,8 +19,10 @@ simulates the rigid bodies alone. The default rig declares none.
 
 Compensation. ``Scenario.compensation = True`` (``--compensate``) wraps the controller in
 :class:`~furuta_pin.controllers.friction_compensation.FrictionCompensated` (Acosta Fig. 4):
-a LuGre observer with the rig's declared arm law, on the measured arm rate, adds its
-friction estimate to the torque. The rig must declare an arm friction law.
+a LuGre observer with the rig's declared arm law adds its friction estimate to the torque.
+With encoders the observer is the EKF of :mod:`~furuta_pin.controllers.velocity_observer`
+(rates and bristle state from the quantised angles); with exact angles it runs on the
+measured arm rate. The rig must declare an arm friction law.
 """
 
 from __future__ import annotations
@@ -183,7 +185,13 @@ def build(sc: Scenario) -> tuple[FurutaModel, Controller, SimConfig, SensorConfi
             raise SimulationError(
                 f"compensation needs the rig's arm friction law; rig {sc.rig!r} declares none"
             )
-        controller = FrictionCompensated(controller, rig.arm_friction, ts)
+        if counts is not None:
+            # encoders: the compensation needs a rate far better than a 1-count difference
+            # (6.1 rad/s steps at 1024 counts and 1 ms), so it runs on the EKF of the rates
+            # and the bristle state (controllers/velocity_observer.py, docs/friction.md)
+            controller = FrictionCompensated.with_observer(controller, model, rig.arm_friction, ts)
+        else:
+            controller = FrictionCompensated(controller, rig.arm_friction, ts)
     return model, controller, config, sensors
 
 

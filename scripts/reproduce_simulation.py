@@ -25,10 +25,11 @@ from furuta_pin.controllers.io_linearising import IOLinearising
 from furuta_pin.controllers.registry import DEFAULT_TEXTBOOK_GAINS, TABLE_15_3A, default_lqr
 from furuta_pin.controllers.supervisor import Supervisor
 from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp
+from furuta_pin.controllers.velocity_observer import Observed, ObserverConfig, StateObserver
 from furuta_pin.figures import plot_run
 from furuta_pin.plant.sensors import SensorConfig
-from furuta_pin.scenario import Scenario, balanced, plant_components, run_scenario
-from furuta_pin.simulator import Plant, SimConfig, simulate
+from furuta_pin.scenario import Scenario, balanced, build, plant_components, run_scenario, supervisor_of
+from furuta_pin.simulator import Plant, SimConfig, Simulator, simulate
 from furuta_pin.sweeps import largest_recovered, success_map
 
 IMG = Path("docs/img")
@@ -267,6 +268,90 @@ def zero_input_drift(duration: float = 3.0) -> dict:
     return out
 
 
+class _RateRecorder(Controller):
+    """Passes through a controller and records the arm rate it used (the EKF's, else the measured)."""
+
+    def __init__(self, inner: Controller) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.rates: list[float] = []
+
+    @property
+    def mode(self) -> str:
+        return self.inner.mode
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.rates = []
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        u = self.inner(t, x)
+        obs = getattr(self.inner, "observer", None)
+        self.rates.append(float(x[2]) if obs is None else float(obs.s_hat[2]))  # type: ignore[index]
+        return u
+
+
+def _encoder_row(controller: str, estimator: str, friction: bool, offset: float, duration: float) -> dict:
+    """One acosta run with the rig's encoders: the rates from the difference or from the EKF."""
+    sc = Scenario(
+        rig="acosta",
+        controller=controller,
+        friction=friction,
+        compensation=friction,
+        x0=(0.0, math.pi - offset, 0.0, 0.0),
+        duration=duration,
+    )
+    model, ctrl, config, sensors = build(sc)
+    if estimator == "ekf" and friction:
+        ctrl = FrictionCompensated.with_observer(ctrl.inner, model, ctrl.friction, config.ts)
+    elif estimator == "ekf":
+        ctrl = Observed(ctrl, StateObserver(model, config.ts, ObserverConfig.for_rig(model)))
+    rec = _RateRecorder(ctrl)
+    log = Simulator(Plant(model, plant_components(sc, model)), rec, config, sensors).run(np.array(sc.x0))
+    sup = supervisor_of(ctrl.inner if isinstance(ctrl, Observed) else ctrl)
+    err = np.array(rec.rates) - log.x[:, 2]
+    return {
+        "controller": controller,
+        "friction": friction,
+        "estimator": estimator,
+        "offset": offset,
+        "t_catch": sup.t_catch if sup is not None else None,
+        "balanced": balanced(log),
+        "max_abs_torque": float(np.max(np.abs(log.tau))),
+        "rms_arm_rate_error": float(np.sqrt(np.mean(err**2))),
+    }
+
+
+def encoder_swing_ups(duration: float = 15.0) -> dict:
+    """Compensated swing-ups on acosta with the rig's encoders: backward difference against the EKF.
+
+    From the default start (15 s), and the EKF from seven start offsets; plus the frictionless
+    speed-gradient law on the difference and on the EKF.
+    """
+    from joblib import Parallel, delayed
+
+    names = ("speed_gradient", "textbook", "astrom")
+    jobs = [(n, e, True, 0.1) for n in names for e in ("backward", "ekf")]
+    jobs += [("speed_gradient", e, False, 0.1) for e in ("backward", "ekf")]
+    offsets = (0.05, 0.08, 0.12, 0.15, 0.2, 0.3, 0.5)
+    sweep = [(n, "ekf", True, d) for n in names for d in offsets]
+    rows = list(Parallel(n_jobs=2)(delayed(_encoder_row)(*j, duration) for j in jobs + sweep))
+    default, swept = rows[: len(jobs)], rows[len(jobs) :]
+    return {
+        "default_start": default,
+        "offsets": {
+            n: {
+                "caught_and_balanced": sum(
+                    1 for r in swept if r["controller"] == n and r["t_catch"] is not None and r["balanced"]
+                ),
+                "of": len(offsets),
+                "t_catch": [r["t_catch"] for r in swept if r["controller"] == n],
+            }
+            for n in names
+        },
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run all reproductions and print the numbers as JSON."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -279,7 +364,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.only is not None:
         section = {
             "swing_ups": swing_ups,
-            "compensation": zero_input_drift,
+            "compensation": lambda: {
+                "zero_input_drift": zero_input_drift(),
+                "encoder_swing_ups": encoder_swing_ups(),
+            },
             "success_map": lambda: {
                 "default": default_map(5 if args.quick else 11),
                 "registry": registry_maps(5 if args.quick else 11),
@@ -290,6 +378,7 @@ def main(argv: list[str] | None = None) -> int:
     results = {
         "swing_ups": swing_ups(),
         "zero_input_drift": zero_input_drift(),
+        "encoder_swing_ups": encoder_swing_ups(),
         "fig_15_8": fig_15_8(60.0 if args.quick else 200.0),
         "experiment_15_7": experiment_15_7(30.0),
         "acosta_roa": acosta_roa(0.02 if args.quick else 2e-3),

@@ -133,3 +133,22 @@ def test_compensation_needs_a_declared_friction_law(tmp_path, capsys):
     """--compensate on a rig without an arm friction law exits 2 naming the missing law."""
     assert main(["--compensate", "--out", str(tmp_path)]) == 2
     assert "compensation needs the rig's arm friction law" in capsys.readouterr().err
+
+
+def test_compensate_with_encoders_catches_on_acosta(tmp_path, capsys):
+    """--compensate on acosta (Table 2 friction, 1024/2000-count encoders) catches and balances; without it, no catch."""
+    args = ["--rig", "acosta", "--controller", "speed_gradient", "--duration", "8", "--json"]
+    assert main([*args, "--compensate", "--out", str(tmp_path / "on")]) == 0
+    on = json.loads(capsys.readouterr().out)
+    assert main([*args, "--out", str(tmp_path / "off")]) == 0
+    off = json.loads(capsys.readouterr().out)
+    tau_s = _breakaway()
+    assert on["caught"] and on["balanced"] and on["t_catch"] < 4.0
+    assert on["max_abs_torque"] < 1.5 * tau_s  # compensation, not chattering at the 15 N m limit
+    assert not off["caught"] and not off["balanced"]  # below the breakaway torque the arm sticks
+
+
+def _breakaway() -> float:
+    from furuta_pin import get_rig
+
+    return float(min(get_rig("acosta").arm_friction.tau_s))  # the smaller of Table 2's (+, -) x K
