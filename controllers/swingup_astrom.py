@@ -40,6 +40,7 @@ import math
 
 import numpy as np
 
+from furuta_pin.checks import require_number
 from furuta_pin.errors import ControllerError
 from furuta_pin.model import FurutaModel
 
@@ -73,15 +74,9 @@ class AstromFurutaSwingUp(Controller):
         kd_arm: float = 0.0,
     ) -> None:
         for nm, value in (("k", k), ("a_max", a_max)):
-            if not (math.isfinite(value) and value > 0):
-                raise ControllerError(
-                    f"AstromFurutaSwingUp '{nm}' must be a finite number > 0, got {value!r}"
-                )
+            require_number(f"AstromFurutaSwingUp '{nm}'", value, error=ControllerError)
         for nm, value in (("e_margin", e_margin), ("kp_arm", kp_arm), ("kd_arm", kd_arm)):
-            if not (math.isfinite(value) and value >= 0):
-                raise ControllerError(
-                    f"AstromFurutaSwingUp '{nm}' must be a finite number >= 0, got {value!r}"
-                )
+            require_number(f"AstromFurutaSwingUp '{nm}'", value, bound="non_negative", error=ControllerError)
         self.model = model
         self.k = k
         self.a_max = a_max

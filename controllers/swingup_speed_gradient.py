@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from furuta_pin.checks import require_number
 from furuta_pin.errors import ControllerError
 from furuta_pin.model import FurutaModel
 
@@ -62,10 +63,7 @@ class SpeedGradientSwingUp(Controller):
         e_target: float = 0.0,
     ) -> None:
         for nm, value in (("k", k), ("gamma1", gamma1), ("gamma2", gamma2)):
-            if not (math.isfinite(value) and value > 0):
-                raise ControllerError(
-                    f"SpeedGradientSwingUp '{nm}' must be a finite number > 0, got {value!r}"
-                )
+            require_number(f"SpeedGradientSwingUp '{nm}'", value, error=ControllerError)
         if not (u_max > 0):
             raise ControllerError(f"SpeedGradientSwingUp 'u_max' must be > 0, got {u_max!r}")
         if not math.isfinite(e_target):

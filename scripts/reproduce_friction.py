@@ -152,15 +152,8 @@ def fast_cycles(model) -> dict[float, CaseResult]:
 
 def identification() -> None:
     """The four-step recovery table of docs/friction.md."""
-    r = recover()
     print("\nFour-step LuGre identification on the simulated arm (1024 counts/rev)")
-    print("| parameter | true | recovered | error | band |")
-    print("|---|---|---|---|---|")
-    for row in r.rows:
-        print(
-            f"| {row.name} | {row.true:.5g} | {row.recovered:.5g} | {100 * row.error:+.1f} % | {100 * row.band:.0f} % |"
-        )
-    print(f"zeta of (2.37) behind sigma1: {r.zeta:.4f}")
+    print(recover().markdown())
 
 
 def figure(slow: dict[str, CaseResult], dz: CaseResult, fast: dict[float, CaseResult], path: Path) -> None:

@@ -140,14 +140,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _recover(args: argparse.Namespace) -> int:
-    r = recover(ppr=args.ppr)
-    print("| parameter | true | recovered | error | band |")
-    print("|---|---|---|---|---|")
-    for row in r.rows:
-        print(
-            f"| {row.name} | {row.true:.5g} | {row.recovered:.5g} | {100 * row.error:+.1f} % | {100 * row.band:.0f} % |"
-        )
-    print(f"zeta of (2.37) behind sigma1: {r.zeta:.4f}")
+    print(recover(ppr=args.ppr).markdown())
     return 0
 
 

@@ -54,6 +54,16 @@ class Recovery:
     zeta: float  # [-] damping ratio of (2.37) behind sigma1
     rows: tuple[Row, ...]
 
+    def markdown(self) -> str:
+        """The recovered-versus-true table (docs/friction.md), with the zeta behind sigma1."""
+        lines = ["| parameter | true | recovered | error | band |", "|---|---|---|---|---|"]
+        lines += [
+            f"| {r.name} | {r.true:.5g} | {r.recovered:.5g} | {100 * r.error:+.1f} % | {100 * r.band:.0f} % |"
+            for r in self.rows
+        ]
+        lines.append(f"zeta of (2.37) behind sigma1: {self.zeta:.4f}")
+        return "\n".join(lines)
+
 
 def recover(
     true: LuGreParams = DEFAULT_TRUE,
