@@ -348,11 +348,7 @@ def main(argv: list[str] | None = None) -> int:
         naive = naive_floor()
         floor = result["clean"]["F"] / result["clean"]["tau_rms"]
         print(f"floor F / tau_rms of the momentum regression: {100 * floor:.3g} %")
-        print(
-            "smoothed + twice differentiated + RNEA of the true rig, R / tau_rms (unfiltered, 3 Hz filtered):"
-        )
-        for k, v in naive.items():
-            print(f"  smoother {k}: {100 * v['unfiltered']:.3g} %, {100 * v['filtered']:.3g} %")
+        _print_naive(naive)
         path = write_json(
             args.json or RESULTS / "identify_cases.json",
             {"cases": result, "floor_relative": floor, "naive_floor_relative": naive},

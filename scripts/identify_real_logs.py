@@ -204,13 +204,6 @@ def run_one(run: Run, data: Path, out: Path, urdf: Path | None, holdout: float) 
     argv = [str(csv_path), *model, "--report", str(report), "--plots", str(plots), "--holdout", str(holdout)]
     start = time.perf_counter()
     rc, so, se = _call(identify_main, argv)
-    if rc != 0 and "diverged" in se:
-        # identify aborts the whole run when one open-loop window diverges; keep that error and
-        # rerun without the simulations, so that the torque-residual findings are still reported
-        row["sim_error"] = se.strip().splitlines()[-1]
-        i = argv.index("--plots")
-        argv[i : i + 2] = ["--no-sim"]  # the plots simulate too
-        rc, so, se = _call(identify_main, argv)
     row["identify_seconds"] = round(time.perf_counter() - start, 1)
     row["identify_cmd"] = "python -m furuta_pin.identify " + " ".join(argv)
     (out / f"{run.name}.identify.txt").write_text(so + se)
@@ -219,13 +212,15 @@ def run_one(run: Run, data: Path, out: Path, urdf: Path | None, holdout: float) 
         row["error"] = se.strip().splitlines()[-1] if se.strip() else f"exit {rc}"
         return row
     rep = json.loads(report.read_text())
-    row["status"] = "ok (--no-sim: " + str(row["sim_error"]) + ")" if "sim_error" in row else "ok"
+    row["status"] = "ok"
     for key in (
         "samples",
         "ts",
         "effects",
         "error_before",
+        "error_refit",
         "error_after",
+        "inertia_refit",
         "residual",
         "fitted_params",
         "identifiability",
@@ -239,16 +234,32 @@ def _fmt(x: object) -> str:
     return f"{x:.3g}" if isinstance(x, (int, float)) else "-"
 
 
+def _diverged(e: dict[str, object]) -> str:
+    """``k/W`` diverged windows of one error dict."""
+    return f"{e.get('sim_diverged_windows', '-')}/{e.get('sim_windows', '-')}"
+
+
+def _refit(r: dict[str, object]) -> str:
+    """The inertia refit's verdict and scale."""
+    ref = r.get("inertia_refit") or {}
+    if not isinstance(ref, dict):
+        return "-"
+    bound = f", wanted {_fmt(ref.get('scale_wanted'))}" if ref.get("scale_held") else ""
+    verdict = "accepted" if ref.get("accepted") else "rejected"
+    return f"{verdict} (scale {_fmt(ref.get('scale'))}{bound}; final {_fmt(r['fitted_params']['scale'])})"  # type: ignore[index]
+
+
 def summary_table(rows: list[dict[str, object]]) -> str:
     """A markdown table of the runs."""
     head = (
         "| log | status | samples | effects found (params) | torque rmse arm before -> after [N m] | "
-        "pend before -> after [N m] | sim arm before -> after [rad] | unexplained |\n|---|---|---|---|---|---|---|---|\n"
+        "pend before -> after [N m] | sim arm before -> after [rad] | diverged windows before -> after | "
+        "inertia refit | unexplained |\n|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in rows:
         if not str(r.get("status", "")).startswith("ok"):
-            lines.append(f"| {r['name']} | {r.get('status')}: {r.get('error', '')} | | | | | | |")
+            lines.append(f"| {r['name']} | {r.get('status')}: {r.get('error', '')} | | | | | | | | |")
             continue
         b, a = r["error_before"], r["error_after"]  # type: ignore[index]
         eff = "; ".join(
@@ -258,7 +269,8 @@ def summary_table(rows: list[dict[str, object]]) -> str:
         lines.append(
             f"| {r['name']} | {r['status']} | {r['samples']} | {eff or 'none'} | {_fmt(b['torque_rmse_arm'])} -> {_fmt(a['torque_rmse_arm'])} | "  # type: ignore[index]
             f"{_fmt(b['torque_rmse_pend'])} -> {_fmt(a['torque_rmse_pend'])} | "  # type: ignore[index]
-            f"{_fmt(b['sim_rmse_arm'])} -> {_fmt(a['sim_rmse_arm'])} | {r['residual']['unexplained']} |"  # type: ignore[index]
+            f"{_fmt(b['sim_rmse_arm'])} -> {_fmt(a['sim_rmse_arm'])} | {_diverged(b)} -> {_diverged(a)} | "  # type: ignore[index, arg-type]
+            f"{_refit(r)} | {r['residual']['unexplained']} |"  # type: ignore[index]
         )
     return head + "\n".join(lines) + "\n"
 

@@ -11,8 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from furuta_pin import get_rig, load_model
+from furuta_pin.errors import DataError
 from furuta_pin.identify.__main__ import main
-from furuta_pin.identify.data import write_log
+from furuta_pin.identify.data import MeasuredLog, read_log, write_log
+from furuta_pin.identify.momentum import MomentumRegressor
+from furuta_pin.identify.regression import RegressionConfig, prepare
+from furuta_pin.identify.simulate import simulate_windows
 from furuta_pin.identify.synthetic import SyntheticSpec, generate
 
 LOG_SECONDS = 8.0  # [s] long enough for the 30 % hold-out after the filter's edges
@@ -121,11 +126,62 @@ def test_too_few_samples(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureF
 
 
 def test_too_short(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """900 samples over 4.5 s are refused (at least 5 s are needed)."""
+    """900 samples at 5 ms cover 4.5 s under the zero-order hold and are refused (at least 5 s are needed)."""
     header, rows = _table(good_csv)
-    bad = _write(tmp_path / "short.csv", header, rows[:901])
+    bad = _write(tmp_path / "short.csv", header, rows[:900])
     line = _error_line(capsys, [str(bad)])
-    assert "short.csv" in line and "lasts 4.5 s" in line and "at least 5 s" in line
+    assert "short.csv" in line and "lasts 4.5 s;" in line and "at least 5 s" in line
+
+
+def test_duration_boundary_counts_the_last_hold(
+    tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """N samples cover N * ts: 1000 at 5 ms (t[-1] - t[0] = 4.995 s) pass, 999 are refused as 4.995 s."""
+    header, rows = _table(good_csv)
+    ok = read_log(_write(tmp_path / "ok.csv", header, rows[:1000]))
+    assert ok.n == 1000 and ok.duration == pytest.approx(1000 * 0.005, rel=1e-9)
+    line = _error_line(capsys, [str(_write(tmp_path / "edge.csv", header, rows[:999]))])
+    assert line.endswith("edge.csv: the log lasts 4.995 s; expected at least 5 s")
+
+
+@pytest.mark.parametrize(("n", "accepted"), [(5000, True), (4999, False)])
+def test_duration_boundary_at_1ms(n: int, accepted: bool) -> None:
+    """At 1 ms, 5000 samples cover exactly 5 s (accepted); 4999 cover 4.999 s, refused with that figure."""
+    t = np.arange(n) * 1e-3
+    cols = {"t": t, "theta_arm": 0.1 * np.sin(t), "theta_pend": np.pi + 0.01 * np.sin(3 * t), "tau": 0 * t}
+    if accepted:
+        assert MeasuredLog(**cols).duration == pytest.approx(5.0, rel=1e-12)  # type: ignore[arg-type]
+    else:
+        with pytest.raises(DataError, match=r"the log lasts 4\.999 s; expected at least 5 s$"):
+            MeasuredLog(**cols)  # type: ignore[arg-type]
+
+
+def test_diverged_windows_counted_not_fatal(tmp_path: Path, good_csv: Path) -> None:
+    """A command 1e4 times too large in the last 2 of 4 held-out windows: they are counted; the rest are scored."""
+    header, rows = _table(good_csv)
+    tau = _column(header, rows, "tau")
+    n, split, length = len(rows), int(round(len(rows) * 0.5)), 200  # 0.5 hold-out, 1 s windows at 5 ms
+    windows = (n - split) // length
+    tau[split + 2 * length :] *= 1e4
+    wrong = _write(tmp_path / "wrong.csv", header, _set_column(header, rows, "tau", tau))
+    out = tmp_path / "w.json"
+    argv = [str(wrong), "--rig", "hernandez_guzman", "--holdout", "0.5", "--report", str(out)]
+    argv += ["--plots", str(tmp_path / "plots")]
+    assert main(argv) == 0
+    report = json.loads(out.read_text(encoding="utf-8"))
+    for key in ("error_before", "error_refit", "error_after"):
+        assert report[key]["sim_windows"] == windows == 4
+        assert report[key]["sim_diverged_windows"] == windows - 2
+    # the scored windows are the first two, whose command is the log's own: the same RMS as simulating them alone
+    rig = get_rig("hernandez_guzman")
+    model = load_model(rig)
+    prep = prepare(read_log(wrong), MomentumRegressor(model), RegressionConfig(holdout=0.5))
+    w = simulate_windows(prep, model, [], split, split + 2 * length)
+    assert not w.diverged.any()
+    ref = np.sqrt(np.mean((w.simulated - w.logged) ** 2, axis=0))
+    assert report["error_before"]["sim_rmse_arm"] == pytest.approx(ref[0], rel=1e-9)
+    assert report["error_before"]["sim_rmse_pend"] == pytest.approx(ref[1], rel=1e-9)
+    assert (tmp_path / "plots" / "simulation.png").is_file()
 
 
 def test_degrees_by_jump(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -256,6 +312,7 @@ def test_report_has_issue_fields(full_run: dict[str, object]) -> None:
     assert report["samples"] == int(round(LOG_SECONDS / 0.005)) + 1
     assert report["ts"] == pytest.approx(0.005, rel=1e-9) and report["holdout"] == 0.3
     keys = {"torque_rmse_arm", "torque_rmse_pend", "sim_rmse_arm", "sim_rmse_pend"}
+    keys |= {"sim_windows", "sim_diverged_windows"}
     assert set(report["error_before"]) == keys and set(report["error_after"]) == keys
     assert set(report["residual"]) >= {"whiteness_before", "whiteness_after", "unexplained"}
     assert [e["name"] for e in report["effects"]] == ["viscous_arm"]

@@ -67,3 +67,23 @@ def test_motor_log_carries_voltage(motor_log: MeasuredLog) -> None:
         prep = prepare(log, reg, RegressionConfig())
         ctx = EffectContext(prep, None, reg, model, None, prep.phi)  # type: ignore[arg-type]
         assert effect.available(ctx) is expected
+
+
+def test_scale_not_fixed_without_command_is_held_at_urdf(motor_log: MeasuredLog) -> None:
+    """With the command zeroed the equations are homogeneous in the inertias: the scale is held at 1, not a bound."""
+    from furuta_pin.identify.base_params import base_parameters
+    from furuta_pin.identify.fit import UNFIXED_SCALE, Fitter
+
+    rig = get_rig("hernandez_guzman")
+    model = load_model(rig)
+    reg = MomentumRegressor(model)
+    bp = base_parameters(model, reg)
+    zero = MeasuredLog(
+        t=motor_log.t, theta_arm=motor_log.theta_arm, theta_pend=motor_log.theta_pend, tau=0 * motor_log.t
+    )
+    prep = prepare(zero, reg, RegressionConfig())
+    fit = Fitter(EffectContext(prep, bp, reg, model, rig, prep.phi[:, :, bp.index])).fit([])
+    # least squares shrink the identified inertias towards the trivial solution 0 of tau = 0
+    assert fit.scale_wanted <= UNFIXED_SCALE
+    assert fit.scale == 1.0 and fit.scale_held
+    assert bp.scale(fit.beta) == pytest.approx(1.0, abs=1e-9)

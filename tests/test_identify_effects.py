@@ -45,6 +45,11 @@ CASES: dict[str, dict[str, dict[str, float]]] = {
         "pendulum_offset": {"offset": 0.03},
         "torque_gain": {"gain": 1.4},
     },
+    "viscous+offset+pendulum": {
+        "viscous_arm": {"b": 3e-4},
+        "pendulum_offset": {"offset": 0.03},
+        "viscous_pendulum": {"b": 2e-5},
+    },
 }
 # The effects the tool must report for each log (motor_electrical's back-emf is its b_emf).
 EXPECTED = {name: set(effects) for name, effects in CASES.items()}
@@ -54,11 +59,13 @@ _CACHE: dict[str, dict[str, object]] = {}
 
 
 def _run(name: str) -> dict[str, object]:
+    """The report of a case; ``ripple`` adds the out-of-library ripple, ``exact_urdf`` is the clean log of the URDF's rig."""
     if name not in _CACHE:
         rig = get_rig("hernandez_guzman")
         ripple = RIPPLE if name == "ripple" else None
-        effects = {} if name == "ripple" else CASES[name]
-        log = generate(SyntheticSpec(duration=12.0, effects=effects, param_errors=ERRORS, ripple=ripple))
+        effects = {} if name in ("ripple", "exact_urdf") else CASES[name]
+        errors = {} if name == "exact_urdf" else ERRORS
+        log = generate(SyntheticSpec(duration=12.0, effects=effects, param_errors=errors, ripple=ripple))
         _CACHE[name] = to_dict(identify(log, load_model(rig), rig))
     return _CACHE[name]
 
@@ -175,6 +182,25 @@ def test_combinations_recovered() -> None:
     assert _params(tog, "torque_gain")["gain"] == pytest.approx(1.4 * _scale_ratio(), rel=0.02)
     assert _params(tog, "pendulum_offset")["offset"] == pytest.approx(0.03, abs=1.5e-3)
     assert _params(tog, "base_tilt")["tilt_x"] == pytest.approx(0.02, rel=0.15)
+    vop = _run("viscous+offset+pendulum")
+    assert _params(vop, "viscous_arm")["b"] == pytest.approx(3e-4, rel=0.03)
+    assert _params(vop, "pendulum_offset")["offset"] == pytest.approx(0.03, abs=1e-3)
+    assert _params(vop, "viscous_pendulum")["b"] == pytest.approx(2e-5, rel=0.05)
+
+
+def test_refit_accepted_only_where_it_helps_held_out() -> None:
+    """The inertia refit is kept on the wrong URDF (both joints fall) and refused on the exact one (scale 1)."""
+    wrong = _run("clean")["inertia_refit"]  # type: ignore[index]
+    assert wrong["accepted"] is True  # type: ignore[index]
+    for a, b in zip(wrong["torque_rmse_with_refit"], wrong["torque_rmse_urdf_inertias"]):  # type: ignore[index]
+        assert a < 0.5 * b
+    exact = _run("exact_urdf")
+    assert exact["inertia_refit"]["accepted"] is False  # type: ignore[index]
+    assert exact["fitted_params"]["scale"] == pytest.approx(1.0, abs=1e-12)  # type: ignore[index]
+    # the URDF is the plant: the final model is the URDF's, error for error
+    for key in ("torque_rmse_arm", "torque_rmse_pend", "sim_rmse_arm", "sim_rmse_pend"):
+        assert exact["error_after"][key] == pytest.approx(exact["error_before"][key], rel=1e-12)  # type: ignore[index]
+    assert exact["effects"] == []
 
 
 def test_ripple_outside_library_is_unexplained() -> None:
@@ -217,5 +243,11 @@ def test_report_fields() -> None:
         "torque_rmse_pend",
         "sim_rmse_arm",
         "sim_rmse_pend",
+        "sim_windows",
+        "sim_diverged_windows",
     }
+    # the held-out 30 % of 2401 samples at 200 Hz holds three whole 1 s windows, none diverged
+    assert report["error_before"]["sim_windows"] == (2401 - round(0.7 * 2401)) // 200 == 3  # type: ignore[index]
+    assert report["error_before"]["sim_diverged_windows"] == 0  # type: ignore[index]
+    assert set(report["inertia_refit"]) >= {"accepted", "reason", "scale_wanted", "scale"}  # type: ignore[arg-type]
     assert np.isfinite(report["effects"][0]["improvement"]) and report["effects"][0]["improvement"] > 0  # type: ignore[index]

@@ -34,6 +34,7 @@ __all__ = [
     "OPTIONAL",
     "REQUIRED",
     "MeasuredLog",
+    "covered_duration",
     "read_log",
     "write_log",
 ]
@@ -44,6 +45,7 @@ REQUIRED: tuple[str, ...] = ("t", "theta_arm", "theta_pend", "tau")
 OPTIONAL: tuple[str, ...] = ("voltage", "current", "dtheta_arm", "dtheta_pend")
 MIN_DURATION = 5.0  # [s]
 MIN_SAMPLES = 500  # [-]
+DURATION_RTOL = 1e-9  # [-] relative rounding allowed on N * ts against MIN_DURATION (float grids)
 UNIFORM_TOL = 0.01  # [-] largest relative deviation of a sample interval from the median
 DEGREE_RANGE = 100.0  # [rad] an angle range above this looks like degrees
 
@@ -98,8 +100,8 @@ class MeasuredLog:
 
     @property
     def duration(self) -> float:
-        """``t[-1] - t[0]`` [s]."""
-        return float(self.t[-1] - self.t[0])
+        """The time the log covers, ``N * ts`` [s] (see :func:`covered_duration`)."""
+        return covered_duration(self.t)
 
     @property
     def q(self) -> np.ndarray:
@@ -115,11 +117,34 @@ class MeasuredLog:
         return out
 
 
+def covered_duration(t: np.ndarray) -> float:
+    """The time ``N`` samples cover under the zero-order hold, ``N * ts`` [s].
+
+    Sample ``k`` holds its command from ``t[k]`` to ``t[k+1]``, the last one for one
+    more period: ``N`` samples at the median period ``ts`` cover ``N * ts``, which is
+    ``t[-1] - t[0] + ts`` (5000 samples at 1 ms cover 5 s, not 4.999 s).
+    """
+    t = np.asarray(t, dtype=float)
+    if t.size < 2:
+        return 0.0
+    return float(t.size * np.median(np.diff(t)))
+
+
+def _below(value: float, limit: float) -> str:
+    """``value`` to 6 significant digits, more if needed to print below ``limit`` (4.999 s, never "5 s")."""
+    for digits in range(6, 17):
+        text = f"{value:.{digits}g}"
+        if float(text) < limit:
+            return text
+    return repr(value)
+
+
 def validate(log: MeasuredLog) -> None:
     """Check a log; raise :class:`DataError` naming the column and row of the first problem.
 
-    Checks: equal lengths, finite values, at least :data:`MIN_SAMPLES` samples and
-    :data:`MIN_DURATION` seconds, strictly increasing time uniform within 1 %, and angles
+    Checks: equal lengths, finite values, at least :data:`MIN_SAMPLES` samples covering
+    :data:`MIN_DURATION` seconds (``N * ts``, :func:`covered_duration`; the rule of
+    issue 6, "fewer than 5 s or 500 samples", counts samples under the zero-order hold), strictly increasing time uniform within 1 %, and angles
     in radians (no jump above pi between samples, range at most 100).
     """
     src = log.source
@@ -141,9 +166,11 @@ def validate(log: MeasuredLog) -> None:
         raise DataError(
             f"{src}: column 't' row {k}: time does not increase (t = {log.t[k - 1]:g} s after {log.t[k - 2]:g} s)"
         )
-    duration = float(log.t[-1] - log.t[0])
-    if duration < MIN_DURATION:
-        raise DataError(f"{src}: the log lasts {duration:.3g} s; expected at least {MIN_DURATION:g} s")
+    duration = covered_duration(log.t)
+    if duration < MIN_DURATION * (1.0 - DURATION_RTOL):
+        raise DataError(
+            f"{src}: the log lasts {_below(duration, MIN_DURATION)} s; expected at least {MIN_DURATION:g} s"
+        )
     med = float(np.median(dt))
     dev = np.abs(dt - med) / med
     irregular = np.flatnonzero(dev > UNIFORM_TOL)

@@ -11,10 +11,15 @@ and ``||r||^2`` is minimised with:
 * the pendulum's lateral centre of mass held at the URDF's (``lateral_row @ dbeta = 0``),
   so that an encoder offset is not absorbed (see :mod:`.base_params`);
 * the inertia scale ``s`` (pendulum gravity moment relative to the URDF's) held at 1
-  while a torque gain is active, and otherwise bounded to ``[1 / (1 + tol), 1 + tol]``
-  (``tol = scale_tolerance``): the URDF's scale is preferred where a gain and the
-  inertias cannot be told apart, and a gain is reported only when the scale error
-  would exceed what the URDF's uncertainty allows;
+  while a torque gain is active; otherwise free within ``[1 / (1 + tol), 1 + tol]``
+  (``tol = scale_tolerance``, the URDF's uncertainty). A fit that wants it outside is
+  held at the bound: a larger scale change is a torque gain (the same motion, issue
+  step 4), which the selection tests on held-out data like any effect. Except when
+  the wanted scale is at or below :data:`UNFIXED_SCALE`: the log's command does not
+  fix the scale (with little torque the equations are homogeneous in the inertias,
+  and least squares shrink them towards the trivial solution 0), so the scale is held
+  at the URDF's, 1. Holding it at the bound there put it at 0.800 on 10 of 12 real
+  logs, with no evidence for that value;
 * combinations of base parameters that this log does not excite (relative singular
   value of the equilibrated regressor below ``rcond``) kept at the URDF's values;
 * the effects' bounds (friction >= 0, ...), by :func:`scipy.optimize.lsq_linear`.
@@ -52,6 +57,7 @@ logger = logging.getLogger(__name__)
 
 Settings = dict[str, float]
 DESIGN_CACHE = 64  # [-] most recent effect designs and filtered rows kept
+UNFIXED_SCALE = 0.25  # [-] a wanted inertia scale at or below this: the log does not fix the scale
 
 
 @dataclass
@@ -78,6 +84,8 @@ class FitResult:
         residual_train: filtered training residual, (m_train, 2) [N m].
         residual_holdout: filtered held-out residual, (m_holdout, 2) [N m].
         scale: inertia scale relative to the URDF [-].
+        scale_wanted: the scale the fit reached before the range ``[1 / (1 + tol), 1 + tol]``
+            was imposed (equal to ``scale`` inside it) [-].
         unidentified: base-parameter combinations held at the URDF's values (unit vectors, (nb,)).
     """
 
@@ -89,6 +97,7 @@ class FitResult:
     residual_holdout: np.ndarray
     scale: float
     unidentified: list[np.ndarray]
+    scale_wanted: float = float("nan")
 
     @property
     def rss_train(self) -> float:
@@ -109,6 +118,11 @@ class FitResult:
         """``R = sqrt(rmse_arm^2 + rmse_pend^2)`` on the held-out segment [N m]."""
         a, p = self.rmse_holdout()
         return float(np.hypot(a, p))
+
+    @property
+    def scale_held(self) -> bool:
+        """The fit wanted an inertia scale outside its range (held at the bound, or at 1)."""
+        return bool(abs(self.scale_wanted - self.scale) > 1e-12)
 
     def params_of(self, name: str) -> dict[str, float] | None:
         """Parameters of an active effect, or None."""
@@ -196,13 +210,14 @@ class Fitter:
             rhs.append(0.0)
         dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
         s = 1.0 + float(bp.gravity_row @ dbeta) / g_nom
+        wanted = s
         hi, lo = 1.0 + self.scale_tolerance, 1.0 / (1.0 + self.scale_tolerance)
         if self.refit_inertia and not anchored and not lo <= s <= hi:
-            bound = hi if s > hi else lo
+            target = 1.0 if s <= UNFIXED_SCALE else (hi if s > hi else lo)
             rows.append(bp.gravity_row)
-            rhs.append((bound - 1.0) * g_nom)
+            rhs.append((target - 1.0) * g_nom)
             dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
-            s = bound
+            s = target
         beta = bp.nominal + dbeta
         res = {"train": (y - Ab @ dbeta - Ae @ c).reshape(-1, 2)}
         A1, A2, yy = self._rows(active, react, rkey, "holdout")
@@ -223,6 +238,7 @@ class Fitter:
             residual_holdout=res["holdout"],
             scale=s,
             unidentified=unident,
+            scale_wanted=wanted,
         )
 
     def _rows(
@@ -372,7 +388,11 @@ class Fitter:
         G = An.T @ An
         b = An.T @ yy
         try:
-            R = np.linalg.cholesky(G + 1e-13 * np.trace(G) * np.eye(G.shape[0])).T
+            # a column the log leaves all zero (torque_gain without input, with the URDF's inertias
+            # the only column) makes G zero: its coefficient is then 0, not a singular solve
+            trace = float(np.trace(G))
+            jitter = 1e-13 * trace if trace > 0 else 1.0
+            R = np.linalg.cholesky(G + jitter * np.eye(G.shape[0])).T
         except np.linalg.LinAlgError:
             R = np.linalg.qr(An, mode="r")
         z = np.linalg.solve(R.T, b)

@@ -1,4 +1,4 @@
-"""The identification, end to end: validate, regress, refit, select, refit jointly, simulate.
+"""The identification, end to end: validate, regress, refit, select, test the refit, simulate.
 
 :func:`identify` runs the issue's method on a :class:`~.data.MeasuredLog` and a
 model, and returns an :class:`Identification` holding every stage, from which
@@ -17,12 +17,13 @@ from ..rig import Rig
 from .base_params import BaseParameters, base_parameters
 from .data import MeasuredLog
 from .effects import Effect, EffectContext, registry
-from .fit import FitResult, Fitter
+from .fit import UNFIXED_SCALE, FitResult, Fitter
 from .momentum import MomentumRegressor
+from .refit import RefitCheck, check_refit
 from .regression import Prepared, RegressionConfig, prepare
 from .residual import Structure, probe_columns, structure
-from .select import Selection, SelectionConfig, select
-from .simulate import fitted_model, sim_rmse
+from .select import Selection, SelectionConfig, Step, select
+from .simulate import SimError, fitted_model, sim_rmse
 
 __all__ = ["IdentifyConfig", "Identification", "identify"]
 
@@ -64,9 +65,10 @@ class Identification:
     refit: FitResult
     selection: Selection
     final: FitResult
-    sim_before: tuple[float, float]
-    sim_refit: tuple[float, float]
-    sim_after: tuple[float, float]
+    refit_check: RefitCheck
+    sim_before: SimError
+    sim_refit: SimError
+    sim_after: SimError
     structure_before: Structure
     structure_after: Structure
     identifiability: list[dict[str, str]]
@@ -78,9 +80,9 @@ class Identification:
 
 def _sim(
     ident_prep: Prepared, nominal: FurutaModel, bp: BaseParameters, fit: FitResult, enabled: bool
-) -> tuple[float, float]:
+) -> SimError:
     if not enabled:
-        return float("nan"), float("nan")
+        return SimError(float("nan"), float("nan"))
     tilt = None
     effects = [(a.effect, p) for a, p in zip(fit.active, fit.params)]
     for eff, p in effects:
@@ -95,20 +97,69 @@ def _structure(fitter: Fitter, probes: tuple[np.ndarray, np.ndarray], fit: FitRe
     return structure(fitter.ctx.prepared, probes[0], probes[1], fit.residual_train, fit.residual_holdout)
 
 
+def _gain_step(selection: Selection) -> Step | None:
+    """The last evaluation of ``torque_gain`` in the selection, if it was a candidate."""
+    for steps in reversed(selection.rounds):
+        for st in steps:
+            if st.name == "torque_gain":
+                return st
+    return None
+
+
+def _held_reason(wanted: float, scale: float, selection: Selection, tol: float) -> str:
+    """Why a wanted inertia scale outside the factor ``1 + tol`` is not taken, plainly."""
+    text = f"the fit wanted an inertia scale of {wanted:.3g}, outside the factor {1 + tol:g} of the URDF's; "
+    if wanted <= UNFIXED_SCALE:
+        return text + (
+            f"at or below {UNFIXED_SCALE:g} that means the log's command does not fix the scale (with little "
+            "torque the equations are homogeneous in the inertias and least squares shrink them towards 0), so "
+            "the scale is held at the URDF's, 1"
+        )
+    st = _gain_step(selection)
+    text += f"it is held at the bound {scale:.3f}; a larger change is a torque gain of {1 / wanted:.3g}, and "
+    if st is None:
+        return text + "torque_gain was not a candidate"
+    why = f", {st.rejected}" if st.rejected else ""
+    return text + (
+        f"torque_gain (the same motion) was tried on held-out data and not accepted (gain "
+        f"{st.fit.params[-1]['gain']:.3g}, held-out RSS {-st.gain:+.1%}, p = {st.p_value:.2g}{why}): the data "
+        "do not support a larger scale change"
+    )
+
+
+def _scale_resolution(
+    final: FitResult, check: RefitCheck, selection: Selection, anchored: bool, tol: float
+) -> str:
+    """How the torque gain x inertia scale ambiguity was resolved on this log, plainly."""
+    if anchored:
+        return (
+            "torque_gain is in the model, so the inertia scale (pendulum gravity moment m1 g l1) is held at the "
+            "URDF's; the gain is relative to the URDF's inertias"
+        )
+    held = abs(check.scale_wanted - check.scale) > 1e-12
+    if not check.accepted:
+        extra = f" ({_held_reason(check.scale_wanted, check.scale, selection, tol)})" if held else ""
+        return (
+            f"REFIT REJECTED: {check.reason}{extra}; the inertia scale is the URDF's (1) and no torque_gain "
+            "was accepted"
+        )
+    if not final.scale_held:
+        return (
+            f"no torque_gain in the model: the inertia scale {final.scale:.3f} was fitted within a factor "
+            f"{1 + tol:g} of the URDF's"
+        )
+    label = "SCALE HELD AT 1" if final.scale_wanted <= UNFIXED_SCALE else "SCALE AT ITS BOUND"
+    return f"{label}: {_held_reason(final.scale_wanted, final.scale, selection, tol)}"
+
+
 def _identifiability(
-    bp: BaseParameters, final: FitResult, anchored: bool, tol: float
+    bp: BaseParameters, final: FitResult, check: RefitCheck, selection: Selection, anchored: bool, tol: float
 ) -> list[dict[str, str]]:
     out = [
         {
             "combination": "torque_gain x common scale of all inertias",
             "kind": "structural",
-            "resolution": (
-                "the inertia scale (pendulum gravity moment m1 g l1) is held at the URDF's while torque_gain "
-                "is in the model; the gain is relative to the URDF's inertias"
-                if anchored
-                else f"no torque_gain in the model: the inertia scale was fitted within a factor {1 + tol:g} of the "
-                "URDF's; a larger scale error is reported as a torque_gain"
-            ),
+            "resolution": _scale_resolution(final, check, selection, anchored, tol),
         },
         {
             "combination": "pendulum_offset x pendulum centre of mass off the rod's axis",
@@ -143,13 +194,18 @@ def identify(
     prep = prepare(log, regressor, cfg.regression)
     ctx = EffectContext(prep, bp, regressor, model, rig, prep.phi[:, :, bp.index])
     fitter = Fitter(ctx, scale_tolerance=cfg.scale_tolerance)
-    nominal = Fitter(ctx, refit_inertia=False).fit([])
+    fixed = Fitter(ctx, refit_inertia=False)
+    nominal = fixed.fit([])
     reg = registry()
     names = list(reg) if cfg.effects is None else list(cfg.effects)
     effects = [reg[n] for n in names]
     logger.info("selecting among %s", ", ".join(e.name for e in effects if e.available(ctx)))
     selection = select(fitter, effects, cfg.selection)
     refit = fitter.fit([])
+    check = check_refit(fitter, fixed, selection.fit)
+    if not check.accepted:
+        logger.info("selecting again with the URDF's inertias")
+        selection = select(fixed, effects, cfg.selection)
     final = selection.fit
     for a, p in zip(final.active, final.params):
         if a.effect.name == "input_delay":
@@ -167,15 +223,16 @@ def identify(
         bp=bp,
         prep=prep,
         ctx=ctx,
-        fitter=fitter,
+        fitter=fitter if check.accepted else fixed,
         nominal=nominal,
         refit=refit,
         selection=selection,
         final=final,
+        refit_check=check,
         sim_before=_sim(prep, model, bp, nominal, cfg.simulate),
         sim_refit=_sim(prep, model, bp, refit, cfg.simulate),
         sim_after=_sim(prep, model, bp, final, cfg.simulate),
         structure_before=_structure(fitter, pf, nominal),
         structure_after=_structure(fitter, pf, final),
-        identifiability=_identifiability(bp, final, anchored, cfg.scale_tolerance),
+        identifiability=_identifiability(bp, final, check, selection, anchored, cfg.scale_tolerance),
     )

@@ -3,7 +3,8 @@
 * ``residual_time.png``: the held-out torque residual of each joint against time;
 * ``residual_velocity.png``: the arm residual against the arm velocity (friction signatures);
 * ``residual_features.png``: the arm and pendulum residual against each effect's feature;
-* ``simulation.png``: simulated and measured angles of the held-out windows.
+* ``simulation.png``: simulated and measured angles of the held-out windows (a
+  diverged window is drawn up to where it left the physical bound).
 """
 
 from __future__ import annotations
@@ -86,12 +87,14 @@ def write_plots(ident: Identification, directory: str | Path) -> list[Path]:
         effects_p = [(a.effect, p) for a, p in zip(fit.active, fit.params)]
         tilt = next((e.gravity_tilt(p) for e, p in effects_p if e.gravity_tilt(p) is not None), None)
         model = fitted_model(ident.model, ident.bp, fit.beta, tilt)
-        sim, ref = simulate_windows(prep, model, effects_p, prep.split, n)
+        w = simulate_windows(prep, model, effects_p, prep.split, n)
+        bad = int(w.diverged.sum())
+        note = f", {bad} window(s) diverged" if bad else ""
         for j in range(2):
-            axes[j].plot(tt, sim[:, j], lw=0.8, label=f"simulated {label}")
+            axes[j].plot(tt, w.simulated[:, j], lw=0.8, label=f"simulated {label}{note}")
         if label == "after":
             for j in range(2):
-                axes[j].plot(tt, ref[:, j], "k", lw=0.6, label="measured")
+                axes[j].plot(tt, w.logged[:, j], "k", lw=0.6, label="measured")
     axes[0].set_ylabel("theta_arm [rad]")
     axes[1].set_ylabel("theta_pend [rad]")
     axes[1].set_xlabel("t [s]")

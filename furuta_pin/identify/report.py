@@ -5,9 +5,12 @@ Fields (all errors on the held-out final ``holdout`` fraction, never fitted on):
 * ``torque_rmse_arm``, ``torque_rmse_pend`` [N m]: RMS of the filtered torque residual
   of :mod:`.regression`;
 * ``sim_rmse_arm``, ``sim_rmse_pend`` [rad]: RMS angle error of the 1 s open-loop
-  windows of :mod:`.simulate`;
+  windows of :mod:`.simulate` that stayed physical; ``sim_windows`` and
+  ``sim_diverged_windows`` count the windows and those that diverged (left out);
 * ``error_before``: the URDF's model, no effect; ``error_refit``: base parameters
   refitted, no effect; ``error_after``: the final model;
+* ``inertia_refit``: whether the refit of the base parameters was accepted on
+  held-out data (:mod:`.refit`), why, and the inertia scale it wanted and got;
 * ``residual``: the whiteness (``1 -`` the held-out fraction the probe basis of
   :mod:`.residual` predicts) before and after, and ``unexplained``;
 * ``floor``: the residual an ideal model leaves on this log is not known; the
@@ -25,16 +28,19 @@ import numpy as np
 
 from .base_params import coefficients
 from .pipeline import Identification
+from .simulate import SimError
 
 __all__ = ["summary", "to_dict", "write_json"]
 
 
-def _errors(fit_rmse: tuple[float, float], sim: tuple[float, float]) -> dict[str, float]:
+def _errors(fit_rmse: tuple[float, float], sim: SimError) -> dict[str, float]:
     return {
         "torque_rmse_arm": fit_rmse[0],
         "torque_rmse_pend": fit_rmse[1],
-        "sim_rmse_arm": sim[0],
-        "sim_rmse_pend": sim[1],
+        "sim_rmse_arm": sim.arm,
+        "sim_rmse_pend": sim.pend,
+        "sim_windows": sim.windows,
+        "sim_diverged_windows": sim.diverged,
     }
 
 
@@ -81,6 +87,16 @@ def to_dict(ident: Identification) -> dict[str, object]:
         "error_before": _errors(ident.nominal.rmse_holdout(), ident.sim_before),
         "error_refit": _errors(ident.refit.rmse_holdout(), ident.sim_refit),
         "error_after": _errors(final.rmse_holdout(), ident.sim_after),
+        "inertia_refit": {
+            "accepted": ident.refit_check.accepted,
+            "reason": ident.refit_check.reason,
+            "torque_rmse_with_refit": list(ident.refit_check.rmse_with),
+            "torque_rmse_urdf_inertias": list(ident.refit_check.rmse_without),
+            "p_value": ident.refit_check.p_value,
+            "scale_wanted": ident.refit_check.scale_wanted,
+            "scale": ident.refit_check.scale,
+            "scale_held": abs(ident.refit_check.scale_wanted - ident.refit_check.scale) > 1e-12,
+        },
         "residual": {
             "whiteness_before": st_b.whiteness,
             "whiteness_after": st_a.whiteness,
@@ -118,8 +134,14 @@ def summary(report: dict[str, object]) -> str:
     for label, e in (("URDF as given", eb), ("inertias refitted", er), ("final model", ea)):
         vals = [e[k] for k in ("torque_rmse_arm", "torque_rmse_pend", "sim_rmse_arm", "sim_rmse_pend")]  # type: ignore[index]
         txt = ["     n/a" if v is None else f"{v:9.3g}" for v in vals]
-        lines.append(f"  {label:<22} {txt[0]:>16} {txt[1]:>18} {txt[2]:>14} {txt[3]:>15}")
+        bad = e.get("sim_diverged_windows", 0)  # type: ignore[union-attr]
+        note = f"  ({bad} of {e['sim_windows']} windows diverged, left out)" if bad else ""  # type: ignore[index]
+        lines.append(f"  {label:<22} {txt[0]:>16} {txt[1]:>18} {txt[2]:>14} {txt[3]:>15}{note}")
     scale = report["fitted_params"]["scale"]  # type: ignore[index]
+    refit = report["inertia_refit"]  # type: ignore[index]
+    lines.append(
+        f"inertia refit {'accepted' if refit['accepted'] else 'NOT accepted'}: {refit['reason']}"  # type: ignore[index]
+    )
     lines.append(f"inertia scale relative to the URDF: {scale:.3f}")
     effects = report["effects"]
     if effects:

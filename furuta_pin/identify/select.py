@@ -30,7 +30,7 @@ from scipy import stats
 from .effects.base import Effect
 from .fit import Active, FitResult, Fitter
 
-__all__ = ["SelectionConfig", "Step", "fit_effect", "select"]
+__all__ = ["SelectionConfig", "Step", "fit_effect", "select", "significance"]
 
 logger = logging.getLogger(__name__)
 
@@ -110,27 +110,34 @@ def _k(effect: Effect, fit: FitResult) -> int:
     return effect.n_params(fit.coeffs[-1])
 
 
+def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: int) -> tuple[float, float, float]:
+    """The held-out F-test of ``fit1`` against ``fit0`` with ``k`` added parameters.
+
+    Returns:
+        ``(F, p_value, gain)``, ``gain`` the relative fall of the held-out RSS.
+    """
+    rss0, rss1 = fit0.rss_holdout, fit1.rss_holdout
+    gain = (rss0 - rss1) / rss0 if rss0 > 0 else 0.0
+    n_par = len(fit1.beta) + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs))
+    dof = max(n_effective(fitter) - n_par, 1.0)
+    f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
+    p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
+    return float(f), p, float(gain)
+
+
 def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None = None) -> Selection:
     """Greedy forward selection (see the module docstring)."""
     cfg = config or SelectionConfig()
     current = fitter.fit([])
     out = Selection(fit=current)
-    n_eff = n_effective(fitter)
     pool = [e for e in effects if e.available(fitter.ctx)]
     while pool and len(current.active) < cfg.max_effects:
         steps: list[Step] = []
         for effect in pool:
             r = fit_effect(fitter, current.active, effect)
-            rss0, rss1 = current.rss_holdout, r.rss_holdout
-            k = _k(effect, r)
-            gain = (rss0 - rss1) / rss0 if rss0 > 0 else 0.0
-            dof = max(
-                n_eff - len(r.beta) - sum(a.effect.n_params(c) for a, c in zip(r.active, r.coeffs)), 1.0
-            )
-            f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
-            p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
+            f, p, gain = significance(fitter, current, r, _k(effect, r))
             why = effect.implausible(r.params[-1])
-            steps.append(Step(effect.name, r, float(f), p, float(gain), why))
+            steps.append(Step(effect.name, r, f, p, gain, why))
         out.rounds.append(steps)
         eligible = [
             s for s in steps if s.rejected is None and s.p_value < cfg.alpha and s.gain >= cfg.min_gain

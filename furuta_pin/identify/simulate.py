@@ -5,7 +5,16 @@ model's measurement offset removed), is driven by the logged command (ZOH), and 
 integrated with the simulator's plant (:class:`furuta_pin.simulator.Plant`, its
 components and :func:`~furuta_pin.simulator.rk4_step`, four substeps per sample).
 The error is the simulated angle (plus the measurement offset) minus the logged
-angle, RMS over all samples of all windows, per joint [rad].
+angle, RMS over all samples of the windows that stay physical, per joint [rad].
+
+Diverged windows. A window *diverges* when its state becomes non-finite or a joint
+rate leaves the physical bound ``max(RATE_FACTOR * max|measured rate|, RATE_FLOOR)``
+(ten times the fastest the rig moved anywhere in the log, at least 20 rad/s). Such a
+window is stopped there, counted (:attr:`SimError.diverged`) and left out of the RMS:
+an open-loop model that runs away in one window should not decide, through one
+unbounded number, what the other windows say, nor abort the report. The count is
+reported beside the RMS (``sim_windows``, ``sim_diverged_windows``), and a model
+with every window diverged has no ``sim_rmse`` (NaN, ``null`` in the JSON).
 
 The fitted rig is a Pinocchio model whose standard inertial parameters are the
 URDF's with the smallest change that gives the fitted base parameters
@@ -17,23 +26,25 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import SimulationError
 from ..model import FurutaModel
 from ..simulator import Plant, PlantComponent, rk4_step
 from .base_params import BaseParameters, standard_from_base
 from .effects.base import Effect, SimContext
 from .regression import Prepared
 
-__all__ = ["fitted_model", "sim_rmse", "simulate_windows"]
+__all__ = ["SimError", "WindowSims", "fitted_model", "rate_bound", "sim_rmse", "simulate_windows"]
 
 logger = logging.getLogger(__name__)
 
 WINDOW = 1.0  # [s]
 SUBSTEPS = 4  # [-] RK4 substeps per sample
+RATE_FACTOR = 10.0  # [-] a simulated rate this many times the log's fastest is not the rig's
+RATE_FLOOR = 20.0  # [rad/s] the rate bound of a log that barely moves
 
 
 def fitted_model(
@@ -53,39 +64,75 @@ def fitted_model(
     return model
 
 
-def simulate_windows(
+@dataclass(frozen=True)
+class WindowSims:
+    """The open-loop windows of one model.
+
+    Attributes:
+        simulated: simulated angles, the windows concatenated, (M, 2) [rad]; NaN from
+            where a window diverged to its end.
+        logged: the logged angles of the same samples, (M, 2) [rad].
+        starts: first sample of each window, (W,).
+        diverged: whether each window diverged, (W,).
+        bound: the rate bound used [rad/s].
+    """
+
+    simulated: np.ndarray
+    logged: np.ndarray
+    starts: np.ndarray
+    diverged: np.ndarray
+    bound: float
+
+
+@dataclass(frozen=True)
+class SimError:
+    """``sim_rmse`` of one model: RMS over the windows that stayed physical.
+
+    Attributes:
+        arm: RMS arm-angle error [rad] (NaN when no window stayed physical).
+        pend: RMS pendulum-angle error [rad].
+        windows: windows simulated [-].
+        diverged: windows that diverged and are left out [-].
+    """
+
+    arm: float  # [rad]
+    pend: float  # [rad]
+    windows: int = 0  # [-]
+    diverged: int = 0  # [-]
+
+
+def rate_bound(prep: Prepared) -> float:
+    """The physical rate bound of the simulations of a log [rad/s] (see the module docstring)."""
+    fastest = float(np.max(np.abs(prep.v))) if prep.v.size else 0.0
+    return max(RATE_FACTOR * fastest, RATE_FLOOR)
+
+
+def _window(
     prep: Prepared,
     model: FurutaModel,
     effects: list[tuple[Effect, dict[str, float]]],
-    start: int,
-    stop: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Simulated and logged angles over consecutive 1 s windows of samples ``[start, stop)``.
-
-    Returns:
-        ``(simulated, logged)``, each (M, 2) [rad], the windows concatenated.
-    """
+    w0: int,
+    length: int,
+    offset: np.ndarray,
+    bound: float,
+) -> tuple[np.ndarray, bool]:
+    """One window's simulated angles (NaN after a divergence) and whether it diverged."""
     ts = prep.ts
-    length = max(2, int(round(WINDOW / ts)))
-    offset = np.zeros(2)
-    for eff, params in effects:
-        offset = offset + eff.measurement_offset(params)
     tau = prep.log.tau
-    logged = prep.log.q
-    sims, refs = [], []
     h = ts / SUBSTEPS
-    for w0 in range(start, stop - length + 1, length):
-        sim = SimContext(model=model, tau=tau, ts=ts, start=w0)
-        comps: list[PlantComponent] = []
-        for eff, params in effects:
-            c = eff.component(params, sim)
-            if c is not None:
-                comps.append(c)
-        plant = Plant(model, comps)
-        x0 = np.concatenate((prep.q[w0] - offset, prep.v[w0]))
-        s = plant.initial_state(x0)
-        out = np.empty((length, 2))
+    sim = SimContext(model=model, tau=tau, ts=ts, start=w0)
+    comps: list[PlantComponent] = []
+    for eff, params in effects:
+        c = eff.component(params, sim)
+        if c is not None:
+            comps.append(c)
+    plant = Plant(model, comps)
+    s = plant.initial_state(np.concatenate((prep.q[w0] - offset, prep.v[w0])))
+    out = np.full((length, 2), np.nan)
+    with np.errstate(all="ignore"):
         for k in range(length):
+            if not (np.all(np.isfinite(s)) and np.max(np.abs(s[2:4])) <= bound):
+                return out, True
             out[k] = s[:2]
             u = float(tau[w0 + k])
 
@@ -97,23 +144,54 @@ def simulate_windows(
                 if plant._implicit:
                     plant.after_substep(s, s_new, u, h)
                 s = s_new
-            if not np.all(np.isfinite(s)):
-                raise SimulationError(f"open-loop simulation diverged in the window starting at sample {w0}")
+    return out, False
+
+
+def simulate_windows(
+    prep: Prepared,
+    model: FurutaModel,
+    effects: list[tuple[Effect, dict[str, float]]],
+    start: int,
+    stop: int,
+) -> WindowSims:
+    """Simulated and logged angles over consecutive 1 s windows of samples ``[start, stop)``.
+
+    A window that diverges (non-finite state, or a rate above :func:`rate_bound`) is
+    marked and holds NaN from there on; it never raises.
+    """
+    length = max(2, int(round(WINDOW / prep.ts)))
+    offset = np.zeros(2)
+    for eff, params in effects:
+        offset = offset + eff.measurement_offset(params)
+    bound = rate_bound(prep)
+    starts = np.arange(start, stop - length + 1, length, dtype=int)
+    sims, refs, diverged = [], [], []
+    for w0 in starts:
+        out, bad = _window(prep, model, effects, int(w0), length, offset, bound)
+        if bad:
+            logger.info("open-loop simulation diverged in the window starting at sample %d", w0)
         sims.append(out + offset)
-        refs.append(logged[w0 : w0 + length])
+        refs.append(prep.log.q[w0 : w0 + length])
+        diverged.append(bad)
     if not sims:
-        return np.zeros((0, 2)), np.zeros((0, 2))
-    return np.vstack(sims), np.vstack(refs)
+        empty = np.zeros((0, 2))
+        return WindowSims(empty, empty, starts, np.zeros(0, dtype=bool), bound)
+    return WindowSims(np.vstack(sims), np.vstack(refs), starts, np.array(diverged, dtype=bool), bound)
 
 
 def sim_rmse(
     prep: Prepared,
     model: FurutaModel,
     effects: list[tuple[Effect, dict[str, float]]],
-) -> tuple[float, float]:
-    """RMS angle error (arm, pendulum) [rad] of the 1 s open-loop windows on the held-out segment."""
-    sim, ref = simulate_windows(prep, model, effects, prep.split, prep.log.n)
-    if sim.shape[0] == 0:
-        return math.nan, math.nan
-    err = sim - ref
-    return float(np.sqrt(np.mean(err[:, 0] ** 2))), float(np.sqrt(np.mean(err[:, 1] ** 2)))
+) -> SimError:
+    """RMS angle error (arm, pendulum) [rad] of the physical 1 s windows on the held-out segment."""
+    w = simulate_windows(prep, model, effects, prep.split, prep.log.n)
+    n_win, n_bad = int(w.starts.size), int(np.sum(w.diverged))
+    if n_win == n_bad:
+        return SimError(math.nan, math.nan, n_win, n_bad)
+    length = w.simulated.shape[0] // n_win
+    keep = np.repeat(~w.diverged, length)
+    err = w.simulated[keep] - w.logged[keep]
+    return SimError(
+        float(np.sqrt(np.mean(err[:, 0] ** 2))), float(np.sqrt(np.mean(err[:, 1] ** 2))), n_win, n_bad
+    )
