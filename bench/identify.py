@@ -37,13 +37,6 @@ from typing import Any
 from _common import RESULTS, once_cpu, table, write_json
 
 TARGET_30S = 20.0  # [s] wall time of a 30 s log
-ERRORS = {
-    "pend_mass": 0.10,
-    "pend_com": -0.08,
-    "pend_inertia": 0.10,
-    "arm_inertia": -0.10,
-    "arm_length": 0.05,
-}
 BENCH_EFFECTS = {"coulomb_arm": {"tau_pos": 0.004, "tau_neg": 0.006}, "viscous_pendulum": {"b": 2e-5}}
 
 
@@ -76,6 +69,7 @@ def _maxrss_mib() -> float:
 def bench_lengths(durations: list[float], repeat: int, workdir: Path) -> dict[str, Any]:
     """Time and memory of the identification for each log length."""
     from furuta_pin.identify.data import write_log
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
     from furuta_pin.identify.synthetic import SyntheticSpec, generate
 
     rows = []
@@ -172,6 +166,7 @@ def naive_floor(cutoffs: tuple[float, ...] = (4.0, 8.0, 15.0, 25.0)) -> dict[str
 
     from furuta_pin import load_model
     from furuta_pin.identify.regression import RegressionConfig
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
     from furuta_pin.identify.synthetic import SyntheticSpec, generate, true_rig
 
     spec = SyntheticSpec(duration=12.0, param_errors=ERRORS)
@@ -215,6 +210,7 @@ def friction_seeds(seeds: list[int]) -> dict[str, Any]:
     """
     from furuta_pin import get_rig, load_model
     from furuta_pin.identify.pipeline import IdentifyConfig, identify
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
     from furuta_pin.identify.synthetic import SyntheticSpec, generate
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))

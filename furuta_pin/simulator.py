@@ -164,6 +164,26 @@ class Plant:
             c, sl = self.components[i], self._slices[i]
             s_new[sl] = c.substep_update(s_old[:4], s_new[:4], s_old[sl], u, h)
 
+    def advance(self, s: np.ndarray, u: float, h: float, m: int) -> np.ndarray:
+        """``m`` RK4 substeps of length ``h`` [s] under the held command ``u``, from ``s``.
+
+        The implicit components (LuGre's bristle state) are updated after every
+        substep; a bare plant takes the compiled stepper (:meth:`fast_stepper`).
+        """
+        fast = self.fast_stepper()
+        if fast is not None:
+            return fast.step(s, u, h, m)  # type: ignore[attr-defined]
+
+        def f(y: np.ndarray) -> np.ndarray:
+            return self.derivative(y, u)
+
+        for _ in range(m):
+            s_new = rk4_step(f, s, h)
+            if self._implicit:
+                self.after_substep(s, s_new, u, h)
+            s = s_new
+        return s
+
 
 def rk4_step(f: Callable[[np.ndarray], np.ndarray], s: np.ndarray, h: float) -> np.ndarray:
     """One classical fourth-order Runge-Kutta step of ``ds/dt = f(s)``."""
@@ -349,19 +369,7 @@ class Simulator:
                 raise SimulationError(f"adaptive integration failed at t = {t:.4f} s: {sol.message}")
             return sol.y[:, -1].copy()
 
-        fast = plant.fast_stepper()
-        if fast is not None:
-            return fast.step(s, u, h, m)  # type: ignore[attr-defined]
-
-        def f(y: np.ndarray) -> np.ndarray:
-            return plant.derivative(y, u)
-
-        for _ in range(m):
-            s_new = rk4_step(f, s, h)
-            if plant._implicit:
-                plant.after_substep(s, s_new, u, h)
-            s = s_new
-        return s
+        return plant.advance(s, u, h, m)
 
 
 def simulate(

@@ -17,15 +17,9 @@ import pytest
 from furuta_pin import get_rig, load_model
 from furuta_pin.identify.pipeline import identify
 from furuta_pin.identify.report import summary, to_dict
-from furuta_pin.identify.synthetic import SyntheticSpec, generate, true_rig
+from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS, SyntheticSpec, generate, true_rig
 
-ERRORS = {
-    "pend_mass": 0.10,
-    "pend_com": -0.08,
-    "pend_inertia": 0.10,
-    "arm_inertia": -0.10,
-    "arm_length": 0.05,
-}
+ERRORS = STANDARD_PARAM_ERRORS
 LUGRE = {"sigma0": 40.0, "sigma1": 0.002, "tau_c": 0.004, "tau_s": 0.010, "v_s": 0.3}
 CASES: dict[str, dict[str, dict[str, float]]] = {
     "clean": {},
@@ -221,22 +215,7 @@ def test_identifiability_listed() -> None:
 
 def test_report_fields() -> None:
     """The report has the issue's fields, with the sample count and period of the log."""
-    report = _run("viscous_arm")
-    for key in (
-        "rig",
-        "samples",
-        "ts",
-        "holdout",
-        "nominal_params",
-        "fitted_params",
-        "effects",
-        "error_before",
-        "error_after",
-        "residual",
-        "identifiability",
-        "ignored_columns",
-    ):
-        assert key in report
+    report = _run("viscous_arm")  # the issue's field list: test_identify_cli::test_report_has_issue_fields
     assert report["samples"] == 2401 and report["holdout"] == 0.3
     assert set(report["error_before"]) == {
         "torque_rmse_arm",

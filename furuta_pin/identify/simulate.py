@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model import FurutaModel
-from ..simulator import Plant, PlantComponent, rk4_step
+from ..simulator import Plant, PlantComponent
 from .base_params import BaseParameters, standard_from_base
 from .effects.base import Effect, SimContext
 from .regression import Prepared
@@ -134,16 +134,7 @@ def _window(
             if not (np.all(np.isfinite(s)) and np.max(np.abs(s[2:4])) <= bound):
                 return out, True
             out[k] = s[:2]
-            u = float(tau[w0 + k])
-
-            def f(y: np.ndarray, u: float = u, plant: Plant = plant) -> np.ndarray:
-                return plant.derivative(y, u)
-
-            for _ in range(SUBSTEPS):
-                s_new = rk4_step(f, s, h)
-                if plant._implicit:
-                    plant.after_substep(s, s_new, u, h)
-                s = s_new
+            s = plant.advance(s, float(tau[w0 + k]), h, SUBSTEPS)
     return out, False
 
 

@@ -35,11 +35,13 @@ from ..plant.sensors import SensorConfig
 from ..rig import Rig, get_rig
 from ..simulator import Plant, PlantComponent, SimConfig, Simulator
 from .data import MeasuredLog
+from .effects import LIBRARY
 from .effects.arm_spring import ArmSpringComponent
 from .effects.torque_gain import TorqueGainComponent
 from .effects.viscous_arm import ViscousArmComponent
 
 __all__ = [
+    "STANDARD_PARAM_ERRORS",
     "Excitation",
     "FractionalDelay",
     "SyntheticSpec",
@@ -48,6 +50,16 @@ __all__ = [
     "generate",
     "true_rig",
 ]
+
+#: The URDF-versus-true mismatch of the tests and the benchmark (issue 6: +-10 % in mass, length
+#: and inertia): the true rig has these relative errors against the URDF the tool is given.
+STANDARD_PARAM_ERRORS: dict[str, float] = {
+    "pend_mass": 0.10,
+    "pend_com": -0.08,
+    "pend_inertia": 0.10,
+    "arm_inertia": -0.10,
+    "arm_length": 0.05,
+}
 
 logger = logging.getLogger(__name__)
 
@@ -230,19 +242,7 @@ class SyntheticSpec:
     substep: float = 0.00125  # [s]
 
     def __post_init__(self) -> None:
-        known = {
-            "viscous_arm",
-            "coulomb_arm",
-            "lugre_arm",
-            "viscous_pendulum",
-            "torque_gain",
-            "input_delay",
-            "arm_spring",
-            "pendulum_offset",
-            "base_tilt",
-            "motor_electrical",
-        }
-        bad = sorted(set(self.effects) - known)
+        bad = sorted(set(self.effects) - set(LIBRARY))
         if bad:
             raise DataError(f"SyntheticSpec field 'effects': unknown effect(s) {', '.join(bad)}")
         badp = sorted(
