@@ -205,6 +205,18 @@ def test_degrees_by_range(tmp_path: Path, good_csv: Path, capsys: pytest.Capture
     assert "range.csv" in line and "'theta_pend' spans 150" in line and "degrees" in line
 
 
+def test_multi_turn_accepts_a_spinning_arm(tmp_path: Path, good_csv: Path) -> None:
+    """An arm that really turns 25 revolutions is refused as degrees, and read as radians with multi_turn."""
+    header, rows = _table(good_csv)
+    qa = _column(header, rows, "theta_arm") + np.linspace(0.0, 50.0 * math.pi, len(rows))
+    assert np.max(np.abs(np.diff(qa))) < math.pi and np.ptp(qa) > 100.0  # unwrapped radians, no jump
+    spin = _write(tmp_path / "spin.csv", header, _set_column(header, rows, "theta_arm", qa))
+    with pytest.raises(DataError, match=r"'theta_arm' spans 1\d\d\.?\d*; expected radians .*--multi-turn"):
+        read_log(spin)
+    log = read_log(spin, multi_turn=True)
+    assert np.ptp(log.theta_arm) == pytest.approx(np.ptp(qa), rel=1e-9)  # the turns are kept, not wrapped
+
+
 def test_urdf_not_furuta(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A one-joint URDF is refused as not a two-joint Furuta rig, naming the file."""
     urdf = tmp_path / "single.urdf"

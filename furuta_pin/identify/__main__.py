@@ -36,6 +36,11 @@ def _parser() -> argparse.ArgumentParser:
         "--cutoff", type=float, default=3.0, help="residual filter corner frequency [Hz] (default 3)"
     )
     p.add_argument("--no-sim", action="store_true", help="skip the open-loop simulations (sim_rmse)")
+    p.add_argument(
+        "--multi-turn",
+        action="store_true",
+        help="the angles are radians of a rig that turned more than 100 rad: skip the range test for degrees",
+    )
     p.add_argument("-v", "--verbose", action="store_true", help="log the selection rounds")
     return p
 
@@ -76,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
             regression=RegressionConfig(cutoff=args.cutoff, holdout=_holdout(args.holdout)),
             simulate=not args.no_sim,
         )
-        log = read_log(args.log)
+        log = read_log(args.log, multi_turn=args.multi_turn)
         if args.urdf:
             model = FurutaModel.from_urdf(args.urdf)
             rig = None

@@ -65,6 +65,8 @@ class MeasuredLog:
         dtheta_pend: measured pendulum rate [rad/s], or None.
         ignored_columns: columns of the file that were not used.
         source: where the log came from (a path or a label).
+        multi_turn: the angles are radians of a rig that turned more than 100 rad, so the
+            range test for degrees is skipped (the jump test still runs).
 
     Raises:
         DataError: see :func:`validate`.
@@ -80,6 +82,7 @@ class MeasuredLog:
     dtheta_pend: np.ndarray | None = None  # [rad/s]
     ignored_columns: tuple[str, ...] = field(default=())
     source: str = "<memory>"
+    multi_turn: bool = False
 
     def __post_init__(self) -> None:
         for name in ("t", "theta_arm", "theta_pend", "tau", *OPTIONAL):
@@ -145,7 +148,7 @@ def validate(log: MeasuredLog) -> None:
     Checks: equal lengths, finite values, at least :data:`MIN_SAMPLES` samples covering
     :data:`MIN_DURATION` seconds (``N * ts``, :func:`covered_duration`; the rule of
     issue 6, "fewer than 5 s or 500 samples", counts samples under the zero-order hold), strictly increasing time uniform within 1 %, and angles
-    in radians (no jump above pi between samples, range at most 100).
+    in radians (no jump above pi between samples, range at most 100 unless ``multi_turn``).
     """
     src = log.source
     n = log.t.size
@@ -190,15 +193,19 @@ def validate(log: MeasuredLog) -> None:
                 "(above pi); expected unwrapped radians, not degrees"
             )
         span = float(np.max(value) - np.min(value))
-        if span > DEGREE_RANGE:
+        if span > DEGREE_RANGE and not log.multi_turn:
             raise DataError(
                 f"{src}: column '{name}' spans {span:.4g}; expected radians (a range above {DEGREE_RANGE:g} "
-                "looks like degrees)"
+                "looks like degrees; --multi-turn if the rig really turned that far)"
             )
 
 
-def read_log(path: str | Path) -> MeasuredLog:
+def read_log(path: str | Path, multi_turn: bool = False) -> MeasuredLog:
     """Read and validate the canonical CSV log (the file is only read).
+
+    Args:
+        path: the CSV file.
+        multi_turn: skip the range test for degrees (see :class:`MeasuredLog`).
 
     Raises:
         DataError: unreadable file, missing column, a non-numeric or NaN value, or any
@@ -245,7 +252,7 @@ def read_log(path: str | Path) -> MeasuredLog:
             cols[name][k - 1] = value
     if ignored:
         logger.info("%s: ignoring column(s) %s", path, ", ".join(ignored))
-    return MeasuredLog(**cols, ignored_columns=ignored, source=str(path))  # type: ignore[arg-type]
+    return MeasuredLog(**cols, ignored_columns=ignored, source=str(path), multi_turn=multi_turn)  # type: ignore[arg-type]
 
 
 def write_log(log: MeasuredLog, path: str | Path, comments: dict[str, str] | None = None) -> Path:
