@@ -45,11 +45,12 @@ from .log import SimLog
 from .model import FurutaModel
 from .plant.base import PlantComponent
 from .plant.friction import ArmFriction, CoulombViscous, DeadZone, DeadZoneInput
-from .plant.motor import CurrentLoopParams, DCMotorParams, ServoMotor
+from .plant.motor import SERIAL_DELAY, CurrentLoopParams, DCMotorParams, ServoMotor
 from .plant.sensors import SensorConfig
 from .simulator import Plant, SimConfig, simulate
 
 __all__ = [
+    "FAST_SUBSTEP",
     "STATIC_FRICTION",
     "CaseResult",
     "CoulombRelay",
@@ -76,6 +77,11 @@ logger = logging.getLogger(__name__)
 #: (b), 0.0415 x 0.2 = 8.3e-3 N m (c). 9 mN m is 0.25 A of the motor's 2.5 A range, a
 #: plausible no-load friction for a small brushed motor. Not tuned to any period.
 STATIC_FRICTION = 0.009  # [N m]
+
+#: Integration substep of the fast (kpi = 0.03) cases [s]. Their frequency converges only below
+#: 1 ms: 38.9 rad/s at 1 ms, 39.3 at 0.5 ms, 40.5 at 0.25 ms, 40.7 at 0.125 ms (gains d), 5 s
+#: from 0.1 rad; the stick-slip arm and the clamped armature current are resolved per substep).
+FAST_SUBSTEP = 2.5e-4  # [s]
 
 
 # ---------------------------------------------------------------- measurement
@@ -361,7 +367,7 @@ def sampled_loop_matrix(
     kii: float = 130.0,
     motor: DCMotorParams | None = None,
     ts: float = 0.01,
-    delay: float = 1e-3,
+    delay: float = SERIAL_DELAY,
     velocity: Literal["backward", "exact"] = "backward",
 ) -> np.ndarray:
     """The one-sample transition matrix of the linearised digital loop with the motor and PI current loop.
@@ -371,7 +377,8 @@ def sampled_loop_matrix(
     ``L di/dt = V - R i - kb dtheta_arm`` (torque ``km i``); at each sample the C++
     listing's stabiliser on backward-difference (or exact) rates, ``id = tau / km``, the PI
     ``intei += kii Ts e``, ``V = kpi e + intei``; the previous voltage acts for the first
-    ``delay`` s of the sample (as :class:`furuta_pin.plant.motor.ServoMotor`). No limits
+    ``delay`` s of the sample (the serial round trip of the listing, as
+    :class:`furuta_pin.plant.motor.ServoMotor`). No limits
     or quantisation: its eigenvalues say whether small oscillations grow.
     """
     mp = motor or DCMotorParams()
@@ -435,6 +442,7 @@ class LimitCycleCase:
         theta_pend0: initial pendulum angle from upright [rad] (the arm at 0, at rest:
             the state when the stabiliser is switched on; the C++ switch needs
             ``3 e^2 + de^2 < 0.05``, i.e. ``|e| < 0.13``).
+        substep: integration substep [s] (:data:`FAST_SUBSTEP` for the fast cases).
     """
 
     gains: str = "a"
@@ -444,6 +452,7 @@ class LimitCycleCase:
     kii: float = 130.0  # [V/(A s)]
     duration: float = 40.0  # [s]
     theta_pend0: float = 0.1  # [rad]
+    substep: float = 1e-3  # [s]
 
     def __post_init__(self) -> None:
         if self.gains not in TABLE_15_2:
@@ -457,6 +466,10 @@ class LimitCycleCase:
         for name in ("level", "duration"):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
                 raise ValueError(f"LimitCycleCase field '{name}' must be a finite number >= 0")
+        if not (math.isfinite(self.substep) and self.substep > 0.0):
+            raise ValueError(
+                f"LimitCycleCase field 'substep' must be a finite number > 0, got {self.substep!r}"
+            )
 
 
 @dataclass
@@ -496,7 +509,7 @@ def simulate_case(model: FurutaModel, case: LimitCycleCase) -> CaseResult:
         comps.append(ArmFriction(model, CoulombViscous(tau_c=case.level), command_is_torque=motor is None))
     elif case.friction == "dead_zone":
         comps.append(DeadZoneInput(DeadZone(case.level)))
-    cfg = SimConfig(ts=rig.ts, duration=case.duration, saturation=saturation)
+    cfg = SimConfig(ts=rig.ts, duration=case.duration, saturation=saturation, substep=case.substep)
     sensors = SensorConfig(counts_per_rev=rig.counts_per_rev)
     log = simulate(Plant(model, comps), ctrl, [0.0, case.theta_pend0, 0.0, 0.0], cfg, sensors)
     samples = motor.recorded() if motor is not None else np.zeros((0, 5))

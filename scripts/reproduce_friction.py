@@ -23,6 +23,7 @@ from furuta_pin import load_model
 from furuta_pin.controllers.flatness import TABLE_15_2
 from furuta_pin.friction.recovery import recover
 from furuta_pin.limit_cycles import (
+    FAST_SUBSTEP,
     STATIC_FRICTION,
     CaseResult,
     LimitCycleCase,
@@ -35,7 +36,7 @@ from furuta_pin.limit_cycles import (
     sampled_loop_matrix,
     simulate_case,
 )
-from furuta_pin.plant.motor import CurrentLoopParams, DCMotorParams, current_loop_response
+from furuta_pin.plant.motor import SERIAL_DELAY, CurrentLoopParams, DCMotorParams, current_loop_response
 
 IMG = Path("docs/img/limit_cycles.png")
 #: Section 15.7: period [s], peak-to-peak [rad], offset [rad] of the arm oscillation (None: not printed).
@@ -115,13 +116,16 @@ def dead_zone_vs_df(model) -> CaseResult:
 def fast_cycles(model) -> dict[float, CaseResult]:
     """Gains d), kpi = 0.03 against 0.8, with the same friction and motor."""
     out = {}
-    print("\nGains d), current loop kpi = 0.03 / 0.8 (kii = 130), 5 s from theta_pend = 0.1 rad")
+    print(
+        f"\nGains d), current loop kpi = 0.03 / 0.8 (kii = 130), 5 s from theta_pend = 0.1 rad, "
+        f"substep {FAST_SUBSTEP * 1e3:g} ms, voltage {SERIAL_DELAY * 1e3:.3f} ms after the sample"
+    )
     print(
         "| kpi | w [rad/s] | pend. amp. [rad] | arm amp. [rad] | current lag [deg] | linear loop lag [deg] | max abs i [A] |"
     )
     print("|---|---|---|---|---|---|---|")
     for kpi in (0.03, 0.8):
-        r = simulate_case(model, LimitCycleCase("d", kpi=kpi, duration=5.0))
+        r = simulate_case(model, LimitCycleCase("d", kpi=kpi, duration=5.0, substep=FAST_SUBSTEP))
         op = measure_oscillation(r.log.t, r.log.x[:, 1], 2.0)
         oa = measure_oscillation(r.log.t, r.log.x[:, 0], 2.0)
         s = r.motor_samples[r.motor_samples[:, 0] >= 2.0]
@@ -135,7 +139,9 @@ def fast_cycles(model) -> dict[float, CaseResult]:
     print(
         "paper: kpi = 0.03 oscillates at 2 pi / 0.15 = 41.89 rad/s (predicted ~48), i lags i_d by ~90 deg; kpi = 0.8: none"
     )
-    bare = simulate_case(model, LimitCycleCase("d", friction="none", kpi=0.8, duration=5.0))
+    bare = simulate_case(
+        model, LimitCycleCase("d", friction="none", kpi=0.8, duration=5.0, substep=FAST_SUBSTEP)
+    )
     sel = bare.log.t >= 2.0
     print(f"gains d), kpi = 0.8 without friction: pendulum peak-to-peak {np.ptp(bare.log.x[sel, 1]):.3f} rad")
     print("\nLinearised sampled loop with the motor: dominant eigenvalue |z| at w [rad/s]")

@@ -9,6 +9,7 @@ from furuta_pin import load_model
 from furuta_pin.controllers.base import Controller
 from furuta_pin.plant.friction import ArmFriction, CoulombViscous
 from furuta_pin.plant.motor import (
+    SERIAL_DELAY,
     CurrentLoop,
     CurrentLoopParams,
     DCMotorParams,
@@ -90,12 +91,29 @@ def test_free_motor_speed_and_torque():
     assert log.x[-1, 2] == pytest.approx(ref.x[-1, 2], rel=0.1)
 
 
+def test_voltage_acts_after_the_serial_round_trip():
+    """The first sample's PI voltage acts from 8 bytes x 10 bits / 115200 baud: i(Ts) is the delayed-step closed form."""
+    assert SERIAL_DELAY == pytest.approx(80 / 115200)
+    m = load_model("hernandez_guzman")
+    params = CurrentLoopParams(pwm_levels=0, adc_bits=0)
+    motor = ServoMotor(DCMotorParams(kb=1e-12), params, record=True)  # no back-emf: the arm creeps
+    plant = Plant(m, [motor, ArmFriction(m, CoulombViscous(tau_c=5.0), command_is_torque=False)])
+    simulate(plant, _Const(0.0368), [0, math.pi, 0, 0], SimConfig(0.01, 0.02))
+    v0 = params.kpi * 1.0 + params.kii * params.ts * 1.0  # id = 1 A, ic = 0 at the first sample
+    ref = v0 / 2.4 * -math.expm1(-2.4 * (params.ts - SERIAL_DELAY) / 0.03)
+    rec = motor.recorded()
+    assert rec[0, 3] == pytest.approx(v0)
+    assert rec[1, 4] == pytest.approx(ref, rel=1e-9)
+
+
 def test_bad_parameters():
     """Negative motor or loop parameters raise a ValueError naming the field."""
     with pytest.raises(ValueError, match="'r'"):
         DCMotorParams(r=-1.0)
     with pytest.raises(ValueError, match="kpi"):
         CurrentLoopParams(kpi=-0.1)
+    with pytest.raises(ValueError, match="'delay'"):
+        CurrentLoopParams(delay=0.01)
 
 
 @pytest.mark.parametrize("kpi", [0.03, 0.8])

@@ -19,12 +19,19 @@ sample ``Ts = 10`` ms:
 The printed gains are ``kpi = 0.8``, ``kii = 130`` (``kpi = 0.03`` in the first series
 of experiments, section 15.7).
 
-Timing. The voltage computed at the sample ``t_k`` acts from the end of the first
-substep after ``t_k`` (one substep later; with the default 1 ms substep this is close
-to the serial round trip of the C++/PIC link, 8 bytes at 115200 baud ~ 0.7 ms). The
-armature current is advanced exactly over each substep (constant voltage, the
-substep's mean arm speed), so the electrical time constant ``L / R = 12.5`` ms needs no
-small step.
+Timing (sections 15.10 and 15.11). At the sample the PIC reads the converter first
+(``conv=read_adc()``), then the counters, and sends 7 bytes (``0xAA``, two per encoder,
+two for the current); the PC computes the voltage from these same-sample readings in
+``ProcessByte`` (``flagcom==7``) and answers with one byte (``send_byte(pwm)``), which the
+PIC applies on receipt (``kbhit()``, ``set_pwm1_duty(pwm)``) before it waits for the end of
+the period (``while(TMR0<tope)``). There is no one-sample computational delay: the
+voltage of sample ``t_k`` acts from ``t_k + delay``, with ``delay`` the serial time of
+those 8 bytes at 115200 baud, 8 data bits, no parity (``#use rs232(baud=115200, ...,
+BITS=8, PARITY=N)``: 10 bits a byte), ``80 / 115200 = 0.694`` ms (:data:`SERIAL_DELAY`; the
+PC's own latency is not printed, so this is a lower bound). The armature current is
+advanced exactly over each substep, piecewise at constant voltage (the voltage switches
+inside the substep that contains ``t_k + delay``) and the substep's mean arm speed, so
+the electrical time constant ``L / R = 12.5`` ms needs no small step.
 """
 
 from __future__ import annotations
@@ -38,6 +45,7 @@ import numpy as np
 from .base import PlantComponent
 
 __all__ = [
+    "SERIAL_DELAY",
     "CurrentLoop",
     "CurrentLoopParams",
     "DCMotorParams",
@@ -47,6 +55,10 @@ __all__ = [
 ]
 
 logger = logging.getLogger(__name__)
+
+#: The serial round trip of one sample (sections 15.10, 15.11): 7 bytes from the PIC and 1 byte
+#: back, 10 bits each (8N1) at 115200 baud [s].
+SERIAL_DELAY = 8 * 10 / 115200.0  # [s]
 
 
 def _check(owner: str, name: str, value: float, *, positive: bool, allow_inf: bool = False) -> None:
@@ -109,6 +121,7 @@ class CurrentLoopParams:
         i_max: current-reference limit IM (also the converter's range).
         pwm_levels: magnitude levels of the sign-magnitude word (127 for 7 bits); 0 for none.
         adc_bits: resolution of the current converter; 0 for an exact measurement.
+        delay: from the sample to the moment its voltage is applied (:data:`SERIAL_DELAY`).
     """
 
     kpi: float = 0.8  # [V/A]
@@ -118,9 +131,11 @@ class CurrentLoopParams:
     i_max: float = 2.5  # [A]
     pwm_levels: int = 127  # [-]
     adc_bits: int = 10  # [bit]
+    delay: float = SERIAL_DELAY  # [s]
 
     def __post_init__(self) -> None:
         _check("CurrentLoopParams", "kpi", self.kpi, positive=False)
+        _check("CurrentLoopParams", "delay", self.delay, positive=False)
         _check("CurrentLoopParams", "kii", self.kii, positive=False)
         for name in ("ts", "v_max", "i_max"):
             _check("CurrentLoopParams", name, getattr(self, name), positive=True)
@@ -128,6 +143,10 @@ class CurrentLoopParams:
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 0:
                 raise ValueError(f"CurrentLoopParams field '{name}' must be an integer >= 0, got {value!r}")
+        if self.delay >= self.ts:
+            raise ValueError(
+                f"CurrentLoopParams field 'delay' ({self.delay!r} s) must be shorter than the sample ts ({self.ts!r} s)"
+            )
 
 
 def pwm_quantise(voltage: float, v_max: float = 10.0, levels: int = 127) -> float:
@@ -144,19 +163,19 @@ def pwm_quantise(voltage: float, v_max: float = 10.0, levels: int = 127) -> floa
 
 
 def current_loop_response(
-    motor: DCMotorParams, loop: CurrentLoopParams, omega: float, delay: float = 1e-3
+    motor: DCMotorParams, loop: CurrentLoopParams, omega: float, delay: float | None = None
 ) -> complex:
     """The linear sampled current loop ``i / id`` at ``omega`` [rad/s] (no limits, no quantisation).
 
-    The voltage of sample ``k`` acts from ``t_k + delay`` (as :class:`ServoMotor` with a
-    substep of ``delay``); the armature ``L di/dt = V - R i`` (back-emf neglected) sampled
+    The voltage of sample ``k`` acts from ``t_k + delay`` (default ``loop.delay``, as
+    :class:`ServoMotor`); the armature ``L di/dt = V - R i`` (back-emf neglected) sampled
     exactly gives ``i_{k+1} = a i_k + g1 V_{k-1} + g2 V_k``, ``a = exp(-R Ts / L)``; the PI of
     the listing is ``C(z) = kpi + kii Ts z / (z - 1)``; the current is measured at the
     sample. Returns ``T = C P / (1 + C P)`` at ``z = exp(j omega Ts)``; the current lags
     its reference by ``-arg T``.
     """
     r, ell, ts = motor.r, motor.l, loop.ts
-    d = min(max(delay, 0.0), ts)
+    d = min(max(loop.delay if delay is None else delay, 0.0), ts)
     a = math.exp(-r * ts / ell)
     g2 = -math.expm1(-r * (ts - d) / ell) / r
     g1 = math.exp(-r * (ts - d) / ell) * -math.expm1(-r * d / ell) / r
@@ -219,9 +238,11 @@ class ServoMotor(PlantComponent):
     The command ``u`` of the simulator is the torque the controller asks for; this
     component turns it into a current reference, a voltage (once per ``params.ts``) and
     an armature current, and applies ``km * i`` to the arm. It is implicit: its state
-    ``(i, i_mean, intei, V, n)`` is advanced in :meth:`substep_update` (exact armature
-    update; ``n`` counts substeps to find the sample instants). The simulator's sample
-    period must equal ``loop.ts``.
+    ``(i, i_mean, intei, V, V_next, n)`` is advanced in :meth:`substep_update` (exact
+    armature update; ``V`` is the applied voltage, ``V_next`` the one computed at the last
+    sample, applied ``loop.delay`` after it; ``n`` counts substeps to find the sample
+    instants). The simulator's sample period must equal ``loop.ts``. The torque over the
+    substep in which the voltage switches is the mean current at the old voltage.
 
     Args:
         motor: the armature.
@@ -230,7 +251,7 @@ class ServoMotor(PlantComponent):
     """
 
     name = "servo_motor"
-    n_states = 5
+    n_states = 6
     is_actuator = True
     implicit = True
 
@@ -247,10 +268,10 @@ class ServoMotor(PlantComponent):
         self.samples: list[tuple[float, float, float, float, float]] = []
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
-        """Zero current, integrator and voltage at the start."""
+        """Zero current, integrator and voltages at the start."""
         self._loop.reset()
         self.samples = []
-        return np.zeros(5)
+        return np.zeros(6)
 
     def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
         """The motor torque ``(km i_mean, 0)`` over the substep [N m]."""
@@ -260,20 +281,37 @@ class ServoMotor(PlantComponent):
         self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
     ) -> np.ndarray:
         """Advance the current; at a sample instant run the PI loop on the sampled current."""
-        i0, _, _, voltage, count = (float(c) for c in z)
+        i0, _, _, voltage, v_next, count = (float(c) for c in z)
         omega = (float(x_new[0]) - float(x_old[0])) / h
-        i1 = self.motor.current_step(i0, voltage, omega, h)
         n_sub = max(1, int(round(self.loop_params.ts / h)))
         k = int(round(count))
         if k % n_sub == 0:  # this substep started at a sample instant
             self._loop.intei = float(z[2])
             ic = self._loop.measure(i0)
-            voltage = self._loop(u, ic)
+            v_next = self._loop(u, ic)
             if self.record:
                 t = (k // n_sub) * self.loop_params.ts
-                self.samples.append((t, self._loop.reference(u), ic, voltage, i0))
-        i_mean = self.motor.mean_current(i1, voltage, float(x_new[2]), h)
-        return np.array([i1, i_mean, self._loop.intei, voltage, k + 1.0])
+                self.samples.append((t, self._loop.reference(u), ic, v_next, i0))
+        # the voltage switches at `delay` after the sample, inside this substep or a later one
+        s0 = (k % n_sub) * h
+        d = self.loop_params.delay - s0
+        i1 = i0
+        if 0.0 <= d < h:
+            i1 = self.motor.current_step(i1, voltage, omega, d) if d > 0.0 else i1
+            voltage, h_rest = v_next, h - d
+        else:
+            h_rest = h
+        i1 = self.motor.current_step(i1, voltage, omega, h_rest)
+        i_mean = self._next_mean(i1, voltage, v_next, float(x_new[2]), h, d - h)
+        return np.array([i1, i_mean, self._loop.intei, voltage, v_next, k + 1.0])
+
+    def _next_mean(self, i: float, voltage: float, v_next: float, omega: float, h: float, d: float) -> float:
+        """Mean current over the next substep; the voltage switches to ``v_next`` after ``d`` s if ``0 <= d < h``."""
+        if not 0.0 <= d < h:
+            return self.motor.mean_current(i, voltage, omega, h)
+        first = self.motor.mean_current(i, voltage, omega, d) * d if d > 0.0 else 0.0
+        i_mid = self.motor.current_step(i, voltage, omega, d) if d > 0.0 else i
+        return (first + self.motor.mean_current(i_mid, v_next, omega, h - d) * (h - d)) / h
 
     def recorded(self) -> np.ndarray:
         """The recorded samples as an array of rows ``(t, id, ic, V, i)``."""
