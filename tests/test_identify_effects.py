@@ -75,11 +75,6 @@ def _params(report: dict[str, object], name: str) -> dict[str, float]:
     raise AssertionError(f"{name} not found; found {[e['name'] for e in report['effects']]}")  # type: ignore[union-attr]
 
 
-def _stribeck_area(p: dict[str, float]) -> float:
-    """The area under the Stribeck excess, integral of (tau_s - tau_c) exp(-(v / v_s)^2) over v > 0 [N m rad/s]."""
-    return (p["tau_s"] - p["tau_c"]) * p["v_s"] * math.sqrt(math.pi) / 2.0
-
-
 def _scale_ratio() -> float:
     """m1 l1 of the URDF over the true rig's: the scale a torque gain is reported against."""
     nominal = get_rig("hernandez_guzman")
@@ -145,10 +140,9 @@ def test_parameters_recovered() -> None:
     assert (c["tau_pos"], c["tau_neg"]) == pytest.approx((0.004, 0.006), rel=0.05)
     lg = _params(_run("lugre_arm"), "lugre_arm")
     assert lg["tau_c"] == pytest.approx(LUGRE["tau_c"], rel=0.05)
-    assert lg["tau_s"] == pytest.approx(LUGRE["tau_s"], rel=0.4)
-    # near rest the friction is the reaction, so the log fixes the Stribeck hump's area
-    # (tau_s - tau_c) v_s rather than v_s alone (docs/identification.md)
-    assert _stribeck_area(lg) == pytest.approx(_stribeck_area(LUGRE), rel=0.1)
+    # tau_s and v_s are not asserted: this excitation does not identify the Stribeck hump (over
+    # seeds 0-5 tau_s comes out 0.0041-0.022 against 0.010; docs/identification.md). An earlier
+    # check of its area passed only because the refinement's first simplex froze tau_s / tau_c at 2.
     assert _params(_run("viscous_pendulum"), "viscous_pendulum")["b"] == pytest.approx(2e-5, rel=0.05)
     # the gain is relative to the URDF's inertia scale (identifiability), i.e. 0.7 m1l1_urdf / m1l1_true
     assert _params(_run("torque_gain"), "torque_gain")["gain"] == pytest.approx(

@@ -51,6 +51,9 @@ def bristle(
     return z, gt
 
 
+SIMPLEX_STEP = 0.5  # first step of the refinement on each log-setting (a factor e^0.5 = 1.65)
+
+
 class LuGreArm(Effect):
     """LuGre arm friction; parameters ``sigma0``, ``sigma1``, ``tau_c``, ``tau_s``, ``v_s``."""
 
@@ -80,11 +83,14 @@ class LuGreArm(Effect):
                 math.log(settings["v_s"]),
             ]
         )
+        # an explicit first simplex: SciPy's default steps are 5 % of each coordinate and 2.5e-4
+        # for a zero one, and log(ratio - 1) is exactly 0 at the grid's ratio 2, which froze it there
+        simplex = np.vstack([x0, x0 + np.diag(np.full(3, SIMPLEX_STEP))])
         res = minimize(
             lambda x: float(cost(unpack(x))),
             x0,
             method="Nelder-Mead",  # type: ignore[operator]
-            options={"maxfev": 60, "xatol": 0.02, "fatol": 1e-12},
+            options={"maxfev": 60, "xatol": 0.02, "fatol": 1e-12, "initial_simplex": simplex},
         )
         best = unpack(res.x)
         return best if float(cost(best)) <= float(cost(settings)) else settings  # type: ignore[operator]
