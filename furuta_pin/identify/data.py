@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import logging
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,6 +37,7 @@ __all__ = [
     "MeasuredLog",
     "covered_duration",
     "read_log",
+    "write_columns",
     "write_log",
 ]
 
@@ -255,18 +257,35 @@ def read_log(path: str | Path, multi_turn: bool = False) -> MeasuredLog:
     return MeasuredLog(**cols, ignored_columns=ignored, source=str(path), multi_turn=multi_turn)  # type: ignore[arg-type]
 
 
-def write_log(log: MeasuredLog, path: str | Path, comments: dict[str, str] | None = None) -> Path:
-    """Write ``log`` as the canonical CSV (present columns only); returns the path."""
+def write_columns(
+    path: str | Path, columns: dict[str, np.ndarray], comments: Iterable[tuple[str, str]] = ()
+) -> Path:
+    """Write canonical columns as the CSV :func:`read_log` reads; returns the path.
+
+    Args:
+        path: the output file.
+        columns: column name -> values, written in the canonical order (``t`` first, to 9
+            significant digits; the others to 10).
+        comments: ``(key, value)`` pairs written as ``# key=value`` lines before the header
+            (a key may repeat).
+
+    Raises:
+        OSError: the file cannot be written.
+    """
     path = Path(path)
-    cols = log.columns()
-    names = list(cols)
+    names = [c for c in (*REQUIRED, *OPTIONAL) if c in columns]
+    stacked = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
     with path.open("w", newline="", encoding="utf-8") as fh:
-        for key, value in (comments or {}).items():
+        for key, value in comments:
             fh.write(f"# {key}={value}\n")
         writer = csv.writer(fh)
         writer.writerow(names)
-        stacked = np.column_stack([cols[n] for n in names])
-        for row in stacked:
-            writer.writerow([f"{row[0]:.9g}", *(f"{v:.10g}" for v in row[1:])])
+        writer.writerows([f"{row[0]:.9g}", *(f"{v:.10g}" for v in row[1:])] for row in stacked)
+    return path
+
+
+def write_log(log: MeasuredLog, path: str | Path, comments: dict[str, str] | None = None) -> Path:
+    """Write ``log`` as the canonical CSV (present columns only); returns the path."""
+    path = write_columns(path, log.columns(), (comments or {}).items())
     logger.info("wrote %d samples to %s", log.n, path)
     return path

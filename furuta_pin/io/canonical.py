@@ -10,7 +10,6 @@ the header, which the reader skips.
 
 from __future__ import annotations
 
-import csv
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataError
-from ..identify.data import OPTIONAL, REQUIRED, UNIFORM_TOL
+from ..identify.data import OPTIONAL, REQUIRED, UNIFORM_TOL, write_columns
 
 __all__ = ["Converted", "write_canonical"]
 
@@ -82,19 +81,13 @@ def write_canonical(conv: Converted, path: str | Path) -> Path:
         DataError: the output cannot be written (the message names the path).
     """
     path = Path(path)
-    names = [c for c in REQUIRED + OPTIONAL if c in conv.columns]
-    table = np.column_stack([np.asarray(conv.columns[c], dtype=float) for c in names])
+    comments = [("source", conv.source), ("format", conv.fmt), *(("note", note) for note in conv.notes)]
     try:
-        with path.open("w", newline="", encoding="utf-8") as fh:
-            fh.write(f"# source={conv.source}\n# format={conv.fmt}\n")
-            for note in conv.notes:
-                fh.write(f"# note={note}\n")
-            out = csv.writer(fh)
-            out.writerow(names)
-            out.writerows([f"{r[0]:.9g}", *(f"{v:.10g}" for v in r[1:])] for r in table)
+        write_columns(path, conv.columns, comments)
     except OSError as exc:
         raise DataError(
             f"{path}: cannot write the output ({exc.strerror or exc}); expected a writable file path"
         ) from None
+    names = [c for c in REQUIRED + OPTIONAL if c in conv.columns]
     logger.info("wrote %d samples (%s) to %s", conv.n, ", ".join(names), path)
     return path
