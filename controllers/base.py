@@ -18,7 +18,7 @@ import numpy as np
 
 from furuta_pin.errors import ControllerError
 
-__all__ = ["Controller", "StateFeedback", "wrap_angle"]
+__all__ = ["Controller", "StateFeedback", "Wrapper", "innermost", "wrap_angle"]
 
 
 def wrap_angle(a: float) -> float:
@@ -48,6 +48,34 @@ class Controller(ABC):
     @abstractmethod
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Arm torque [N m] for the measured state ``x`` at time ``t`` [s]."""
+
+
+class Wrapper(Controller):
+    """A controller around another one (compensation, an observer, a recorder).
+
+    It reports the inner controller's mode and resets it; :func:`innermost` unwraps a chain.
+
+    Attributes:
+        inner: the wrapped controller.
+    """
+
+    inner: Controller
+
+    @property
+    def mode(self) -> str:
+        """The inner controller's mode."""
+        return self.inner.mode
+
+    def reset(self) -> None:
+        """Reset the inner controller."""
+        self.inner.reset()
+
+
+def innermost(controller: Controller) -> Controller:
+    """The controller inside any chain of wrappers (itself if it wraps nothing)."""
+    while isinstance(controller, Wrapper):
+        controller = controller.inner
+    return controller
 
 
 class StateFeedback(Controller):

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from furuta_pin.controllers.base import Controller
+from furuta_pin.controllers.base import Controller, Wrapper
 from furuta_pin.controllers.velocity_observer import ObserverConfig, StateObserver
 from furuta_pin.errors import ControllerError
 from furuta_pin.model import FurutaModel
@@ -35,7 +35,7 @@ from furuta_pin.plant.friction import LuGreParams
 __all__ = ["FrictionCompensated"]
 
 
-class FrictionCompensated(Controller):
+class FrictionCompensated(Wrapper):
     """Wrap a controller with LuGre friction compensation on the arm.
 
     Args:
@@ -104,14 +104,9 @@ class FrictionCompensated(Controller):
         observer = StateObserver(model, ts, ObserverConfig.for_rig(model, quantise, **config), friction)
         return cls(inner, friction, ts, observer=observer)
 
-    @property
-    def mode(self) -> str:
-        """The inner controller's mode."""
-        return self.inner.mode
-
     def reset(self) -> None:
         """Reset the inner controller and the observer."""
-        self.inner.reset()
+        super().reset()
         self.z = 0.0
         self.estimate = 0.0
         self._u = 0.0

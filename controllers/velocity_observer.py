@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from furuta_pin.checks import require_number
-from furuta_pin.controllers.base import Controller
+from furuta_pin.controllers.base import Controller, Wrapper
 from furuta_pin.errors import ControllerError
 from furuta_pin.model import FurutaModel
 from furuta_pin.plant.friction import LuGreParams
@@ -250,7 +250,7 @@ class StateObserver:
         return min(max(u, -lim), lim)
 
 
-class Observed(Controller):
+class Observed(Wrapper):
     """Any controller fed with the :class:`StateObserver`'s estimate instead of the measured state.
 
     The observer is driven by the applied (clipped) command of the previous sample.
@@ -270,14 +270,9 @@ class Observed(Controller):
         self.name = f"{inner.name}+observer"
         self._u = 0.0
 
-    @property
-    def mode(self) -> str:
-        """The inner controller's mode."""
-        return self.inner.mode
-
     def reset(self) -> None:
         """Reset the inner controller and the observer."""
-        self.inner.reset()
+        super().reset()
         self.observer.reset()
         self._u = 0.0
 

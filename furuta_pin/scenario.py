@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers.base import Controller
+from .controllers.base import Controller, innermost
 from .controllers.friction_compensation import FrictionCompensated
 from .controllers.registry import DEFAULT_CONTROLLER, make_controller
 from .controllers.supervisor import Supervisor
@@ -196,9 +196,8 @@ def build(sc: Scenario) -> tuple[FurutaModel, Controller, SimConfig, SensorConfi
 
 
 def supervisor_of(controller: Controller) -> Supervisor | None:
-    """The supervisor inside ``controller`` (itself, or the inner law of a compensation wrapper)."""
-    while isinstance(controller, FrictionCompensated):
-        controller = controller.inner
+    """The supervisor inside ``controller`` (itself, or the innermost law of a chain of wrappers)."""
+    controller = innermost(controller)
     return controller if isinstance(controller, Supervisor) else None
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from furuta_pin import get_rig, load_model
 from furuta_pin.closed_form.hernandez_guzman import Params
-from furuta_pin.controllers.base import Controller, StateFeedback
+from furuta_pin.controllers.base import Controller, StateFeedback, Wrapper
 from furuta_pin.controllers.friction_compensation import FrictionCompensated
 from furuta_pin.controllers.io_linearising import IOLinearising
 from furuta_pin.controllers.registry import DEFAULT_TEXTBOOK_GAINS, TABLE_15_3A, default_lqr
@@ -268,7 +268,7 @@ def zero_input_drift(duration: float = 3.0) -> dict:
     return out
 
 
-class _RateRecorder(Controller):
+class _RateRecorder(Wrapper):
     """Passes through a controller and records the arm rate it used (the EKF's, else the measured)."""
 
     def __init__(self, inner: Controller) -> None:
@@ -276,12 +276,8 @@ class _RateRecorder(Controller):
         self.name = inner.name
         self.rates: list[float] = []
 
-    @property
-    def mode(self) -> str:
-        return self.inner.mode
-
     def reset(self) -> None:
-        self.inner.reset()
+        super().reset()
         self.rates = []
 
     def __call__(self, t: float, x: np.ndarray) -> float:
@@ -301,14 +297,14 @@ def _encoder_row(controller: str, estimator: str, friction: bool, offset: float,
         x0=(0.0, math.pi - offset, 0.0, 0.0),
         duration=duration,
     )
-    model, ctrl, config, sensors = build(sc)
-    if estimator == "ekf" and friction:
-        ctrl = FrictionCompensated.with_observer(ctrl.inner, model, ctrl.friction, config.ts)
-    elif estimator == "ekf":
+    model, ctrl, config, sensors = build(sc)  # with encoders, compensation runs on the EKF
+    if friction and estimator == "backward":
+        ctrl = FrictionCompensated(ctrl.inner, ctrl.friction, config.ts)  # on the backward difference
+    elif estimator == "ekf" and not friction:
         ctrl = Observed(ctrl, StateObserver(model, config.ts, ObserverConfig.for_rig(model)))
     rec = _RateRecorder(ctrl)
     log = Simulator(Plant(model, plant_components(sc, model)), rec, config, sensors).run(np.array(sc.x0))
-    sup = supervisor_of(ctrl.inner if isinstance(ctrl, Observed) else ctrl)
+    sup = supervisor_of(ctrl)
     err = np.array(rec.rates) - log.x[:, 2]
     return {
         "controller": controller,

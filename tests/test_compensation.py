@@ -160,7 +160,7 @@ def _acosta_encoders(controller: str, observer: bool, friction: bool = True, com
     elif observer:
         ctrl = Observed(ctrl, StateObserver(model, config.ts, ObserverConfig.for_rig(model)))
     log = Simulator(Plant(model, plant_components(sc, model)), ctrl, config, sensors).run(np.array(sc.x0))
-    return supervisor_of(ctrl.inner if isinstance(ctrl, Observed) else ctrl).t_catch, balanced(log), log
+    return supervisor_of(ctrl).t_catch, balanced(log), log
 
 
 @pytest.mark.parametrize(
