@@ -127,11 +127,9 @@ def case_table() -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in [*cases.CASES, "ripple"]:
         report = cases._run(name)
-        true = {} if name == "ripple" else cases.CASES[name]
+        ripple = {"torque_ripple (outside the library)": dict(zip(("amplitude", "harmonic"), cases.RIPPLE))}
         out[name] = {
-            "true": true
-            if name != "ripple"
-            else {"torque_ripple (outside the library)": dict(zip(("amplitude", "harmonic"), cases.RIPPLE))},
+            "true": ripple if name == "ripple" else cases.CASES[name],
             "found": {e["name"]: e["params"] for e in report["effects"]},
             "R_before": cases._R(report["error_before"]),
             "R_after": cases._R(report["error_after"]),

@@ -21,7 +21,7 @@ import json
 import logging
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["Run", "main", "runs_for"]
@@ -37,7 +37,6 @@ class Run:
     convert_args: tuple[str, ...] = ()
     model: str = "--rig=qube_servo2"  # or "bldc_urdf"
     purpose: str = ""
-    extra: dict[str, str] = field(default_factory=dict)
 
 
 def _tdms_runs(groups: int) -> list[Run]:

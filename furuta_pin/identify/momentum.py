@@ -103,7 +103,6 @@ class MomentumRegressor:
     def _full(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """RNEA regressor ``M a + C v + g`` rebuilt from the polynomial (for the self-check)."""
         qs = np.array([q])
-        vs = np.array([v])
         M = self.mass(qs)[0]
         g = self.gravity(qs)[0]
         dM = self._mass_derivative(qs)[0]  # d/dtheta_pend
@@ -111,7 +110,6 @@ class MomentumRegressor:
         Mdot_v = np.einsum("ijk,j->ik", dM, v) * v[1]
         dT = np.zeros((2, N_STANDARD))
         dT[1] = 0.5 * np.einsum("i,ijk,j->k", v, dM, v)
-        del vs
         return np.einsum("ijk,j->ik", M, a) + Mdot_v - dT + g
 
     # ------------------------------------------------------------------ batches

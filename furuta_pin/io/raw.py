@@ -58,15 +58,3 @@ class RawLog:
                 raise DataError(f"{self.source}: no '{name}' channel")
         if self.rows.size != n:
             raise DataError(f"{self.source}: {self.rows.size} row numbers for {n} samples")
-
-    def subset(self, keep: np.ndarray, note: str | None = None) -> RawLog:
-        """The samples where ``keep`` (a boolean mask) holds, with an optional extra note."""
-        return RawLog(
-            t=self.t[keep],
-            channels={k: v[keep] for k, v in self.channels.items()},
-            rows=self.rows[keep],
-            angle_unit=self.angle_unit,
-            hanging_reading=self.hanging_reading,
-            notes=self.notes + ((note,) if note else ()),
-            source=self.source,
-        )

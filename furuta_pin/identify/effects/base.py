@@ -21,7 +21,6 @@ finds it.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -241,8 +240,3 @@ def stuck_intervals(prep: Prepared) -> np.ndarray:
 def tanh_sign(v: np.ndarray, eps: float) -> np.ndarray:
     """A smooth sign, ``tanh(v / eps)``."""
     return np.tanh(np.asarray(v) / eps)
-
-
-def finite_or(value: float, default: float) -> float:
-    """``value`` if finite, else ``default``."""
-    return value if math.isfinite(value) else default
