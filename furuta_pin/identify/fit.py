@@ -50,6 +50,7 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from .effects.base import Design, Effect, EffectContext, rest_samples
+from .momentum import interval_balance
 
 __all__ = ["Active", "FitResult", "Fitter"]
 
@@ -58,6 +59,11 @@ logger = logging.getLogger(__name__)
 Settings = dict[str, float]
 DESIGN_CACHE = 64  # [-] most recent effect designs and filtered rows kept
 UNFIXED_SCALE = 0.25  # [-] a wanted inertia scale at or below this: the log does not fix the scale
+
+
+def scale_was_held(wanted: float, scale: float) -> bool:
+    """Whether a fit was given another inertia scale than the one it wanted (held at a bound, or at 1)."""
+    return bool(abs(wanted - scale) > 1e-12)
 
 
 @dataclass
@@ -122,7 +128,7 @@ class FitResult:
     @property
     def scale_held(self) -> bool:
         """The fit wanted an inertia scale outside its range (held at the bound, or at 1)."""
-        return bool(abs(self.scale_wanted - self.scale) > 1e-12)
+        return scale_was_held(self.scale_wanted, self.scale)
 
     def params_of(self, name: str) -> dict[str, float] | None:
         """Parameters of an active effect, or None."""
@@ -317,7 +323,7 @@ class Fitter:
             v0[rest[in_react[rest]], 0] = 0.0
             P = reg.momentum(prep.q, v0)
             H = reg.lagrangian_force(prep.q, v0)
-            phi0 = (P[1:] - P[:-1]) / prep.ts - 0.5 * (H[1:] + H[:-1])
+            phi0 = interval_balance(P, H, prep.ts)
             self._cache[key] = (phi0[:, :, self.ctx.bp.index], None, None)  # type: ignore[assignment]
         return self._cache[key][0]  # type: ignore[return-value]
 

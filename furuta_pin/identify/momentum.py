@@ -30,12 +30,29 @@ import numpy as np
 from ..errors import URDFError
 from ..model import FurutaModel
 
-__all__ = ["MomentumRegressor", "N_STANDARD"]
+__all__ = ["MomentumRegressor", "N_STANDARD", "interval_balance"]
 
 logger = logging.getLogger(__name__)
 
 N_STANDARD = 20  # standard inertial parameters: 10 per moving link
 _ANGLES = np.array([0.0, 0.4 * np.pi, 0.8 * np.pi, 1.2 * np.pi, 1.6 * np.pi])
+
+
+def interval_balance(p: np.ndarray, h: np.ndarray, ts: float) -> np.ndarray:
+    """The momentum balance over each sample interval, ``(p[k+1] - p[k]) / ts - (h[k] + h[k+1]) / 2``.
+
+    The integral of ``dp/dt - dL/dq = tau`` over ``[t_k, t_k+1]`` divided by ``ts``, with the
+    trapezoid rule for ``dL/dq``: it equals the mean torque of the interval, the held command.
+
+    Args:
+        p: momenta (or their regressor) at the samples, (N, ...).
+        h: ``dL/dq`` (or its regressor) at the samples, (N, ...).
+        ts: the sample period [s].
+
+    Returns:
+        (N - 1, ...) interval values.
+    """
+    return (p[1:] - p[:-1]) / ts - 0.5 * (h[1:] + h[:-1])
 
 
 def _basis(theta: np.ndarray) -> np.ndarray:

@@ -136,7 +136,7 @@ def _scale_resolution(
             "torque_gain is in the model, so the inertia scale (pendulum gravity moment m1 g l1) is held at the "
             "URDF's; the gain is relative to the URDF's inertias"
         )
-    held = abs(check.scale_wanted - check.scale) > 1e-12
+    held = check.scale_held
     if not check.accepted:
         extra = f" ({_held_reason(check.scale_wanted, check.scale, selection, tol)})" if held else ""
         return (

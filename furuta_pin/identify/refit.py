@@ -25,7 +25,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
-from .fit import FitResult, Fitter
+from .fit import FitResult, Fitter, scale_was_held
 from .select import significance
 
 __all__ = ["RefitCheck", "check_refit"]
@@ -58,6 +58,11 @@ class RefitCheck:
     k: int  # [-]
     scale_wanted: float  # [-]
     scale: float  # [-]
+
+    @property
+    def scale_held(self) -> bool:
+        """The refit wanted an inertia scale outside its range."""
+        return scale_was_held(self.scale_wanted, self.scale)
 
 
 def check_refit(refitted: Fitter, fixed: Fitter, fit: FitResult) -> RefitCheck:

@@ -50,7 +50,7 @@ from scipy import signal
 
 from ..errors import DataError
 from .data import MeasuredLog
-from .momentum import MomentumRegressor
+from .momentum import MomentumRegressor, interval_balance
 
 __all__ = ["Prepared", "RegressionConfig", "prepare", "rates"]
 
@@ -188,7 +188,7 @@ def prepare(log: MeasuredLog, regressor: MomentumRegressor, config: RegressionCo
     v = rates(q, ts)
     P = regressor.momentum(q, v)
     H = regressor.lagrangian_force(q, v)
-    phi = (P[1:] - P[:-1]) / ts - 0.5 * (H[1:] + H[:-1])
+    phi = interval_balance(P, H, ts)
     n = phi.shape[0]
     split = int(round(n * (1.0 - config.holdout)))
     e = int(round(config.edge_seconds() / ts))

@@ -95,7 +95,7 @@ def to_dict(ident: Identification) -> dict[str, object]:
             "p_value": ident.refit_check.p_value,
             "scale_wanted": ident.refit_check.scale_wanted,
             "scale": ident.refit_check.scale,
-            "scale_held": abs(ident.refit_check.scale_wanted - ident.refit_check.scale) > 1e-12,
+            "scale_held": ident.refit_check.scale_held,
         },
         "residual": {
             "whiteness_before": st_b.whiteness,

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model import FurutaModel
+from .momentum import interval_balance
 from .regression import Prepared
 
 __all__ = ["STRUCTURE_THRESHOLD", "Structure", "probe_columns", "rnea_balance", "structure"]
@@ -57,7 +58,7 @@ def rnea_balance(model: FurutaModel, q: np.ndarray, v: np.ndarray, ts: float) ->
         cv = np.array(pin.rnea(pm, data, qp, v[k], zero)) - g
         mdot_v = model.mass_matrix_dot(q[k], v[k]) @ v[k]
         h[k] = mdot_v - cv - g
-    return (p[1:] - p[:-1]) / ts - 0.5 * (h[1:] + h[:-1])
+    return interval_balance(p, h, ts)
 
 
 def probe_columns(prep: Prepared) -> np.ndarray:
