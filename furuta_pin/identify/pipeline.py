@@ -23,7 +23,7 @@ from .refit import RefitCheck, check_refit
 from .regression import Prepared, RegressionConfig, prepare
 from .residual import Structure, probe_columns, structure
 from .select import Selection, SelectionConfig, Step, select
-from .simulate import SimError, fitted_model, sim_rmse
+from .simulate import SimError, fit_model, sim_rmse
 
 __all__ = ["IdentifyConfig", "Identification", "identify"]
 
@@ -83,14 +83,7 @@ def _sim(
 ) -> SimError:
     if not enabled:
         return SimError(float("nan"), float("nan"))
-    tilt = None
-    effects = [(a.effect, p) for a, p in zip(fit.active, fit.params)]
-    for eff, p in effects:
-        t = eff.gravity_tilt(p)
-        if t is not None:
-            tilt = t
-    model = fitted_model(nominal, bp, fit.beta, tilt)
-    return sim_rmse(ident_prep, model, effects)
+    return sim_rmse(ident_prep, *fit_model(nominal, bp, fit))
 
 
 def _structure(fitter: Fitter, probes: tuple[np.ndarray, np.ndarray], fit: FitResult) -> Structure:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .pipeline import Identification
-from .simulate import fitted_model, simulate_windows
+from .simulate import fit_model, simulate_windows
 
 __all__ = ["write_plots"]
 
@@ -77,17 +77,15 @@ def write_plots(ident: Identification, directory: str | Path) -> list[Path]:
     plt.close(fig)
 
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(9, 5))
-    n = prep.log.n
-    length = max(2, int(round(1.0 / prep.ts)))
-    n_win = (n - prep.split) // length
-    tt = np.concatenate(
-        [prep.log.t[prep.split + w * length : prep.split + (w + 1) * length] for w in range(n_win)]
-    )
-    for label, fit in (("before", ident.nominal), ("after", ident.final)):
-        effects_p = [(a.effect, p) for a, p in zip(fit.active, fit.params)]
-        tilt = next((e.gravity_tilt(p) for e, p in effects_p if e.gravity_tilt(p) is not None), None)
-        model = fitted_model(ident.model, ident.bp, fit.beta, tilt)
-        w = simulate_windows(prep, model, effects_p, prep.split, n)
+    for label, fit, err in (
+        ("before", ident.nominal, ident.sim_before),
+        ("after", ident.final, ident.sim_after),
+    ):
+        w = err.sims  # the pipeline's own windows; simulated here only if it ran without simulations
+        if w is None:
+            w = simulate_windows(prep, *fit_model(ident.model, ident.bp, fit), prep.split, prep.log.n)
+        length = w.simulated.shape[0] // max(1, w.starts.size)
+        tt = np.concatenate([prep.log.t[s : s + length] for s in w.starts]) if w.starts.size else np.zeros(0)
         bad = int(w.diverged.sum())
         note = f", {bad} window(s) diverged" if bad else ""
         for j in range(2):

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -35,9 +35,18 @@ from ..model import FurutaModel
 from ..simulator import Plant, PlantComponent
 from .base_params import BaseParameters, standard_from_base
 from .effects.base import Effect, SimContext
+from .fit import FitResult
 from .regression import Prepared
 
-__all__ = ["SimError", "WindowSims", "fitted_model", "rate_bound", "sim_rmse", "simulate_windows"]
+__all__ = [
+    "SimError",
+    "WindowSims",
+    "fit_model",
+    "fitted_model",
+    "rate_bound",
+    "sim_rmse",
+    "simulate_windows",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -62,6 +71,19 @@ def fitted_model(
         model.pin_model.gravity = pin.Motion(np.array([g * tx, g * ty, gz]), np.zeros(3))
     model.data = model.pin_model.createData()
     return model
+
+
+def fit_model(
+    nominal: FurutaModel, bp: BaseParameters, fit: FitResult
+) -> tuple[FurutaModel, list[tuple[Effect, dict[str, float]]]]:
+    """The model of a fit (its base parameters and any gravity tilt) and its effects with parameters."""
+    effects = [(a.effect, p) for a, p in zip(fit.active, fit.params)]
+    tilt = None
+    for eff, p in effects:
+        t = eff.gravity_tilt(p)
+        if t is not None:
+            tilt = t
+    return fitted_model(nominal, bp, fit.beta, tilt), effects
 
 
 @dataclass(frozen=True)
@@ -93,12 +115,14 @@ class SimError:
         pend: RMS pendulum-angle error [rad].
         windows: windows simulated [-].
         diverged: windows that diverged and are left out [-].
+        sims: the simulated windows behind the figures (None when not simulated).
     """
 
     arm: float  # [rad]
     pend: float  # [rad]
     windows: int = 0  # [-]
     diverged: int = 0  # [-]
+    sims: WindowSims | None = field(default=None, repr=False, compare=False)
 
 
 def rate_bound(prep: Prepared) -> float:
@@ -179,10 +203,10 @@ def sim_rmse(
     w = simulate_windows(prep, model, effects, prep.split, prep.log.n)
     n_win, n_bad = int(w.starts.size), int(np.sum(w.diverged))
     if n_win == n_bad:
-        return SimError(math.nan, math.nan, n_win, n_bad)
+        return SimError(math.nan, math.nan, n_win, n_bad, sims=w)
     length = w.simulated.shape[0] // n_win
     keep = np.repeat(~w.diverged, length)
     err = w.simulated[keep] - w.logged[keep]
     return SimError(
-        float(np.sqrt(np.mean(err[:, 0] ** 2))), float(np.sqrt(np.mean(err[:, 1] ** 2))), n_win, n_bad
+        float(np.sqrt(np.mean(err[:, 0] ** 2))), float(np.sqrt(np.mean(err[:, 1] ** 2))), n_win, n_bad, sims=w
     )
