@@ -201,10 +201,7 @@ def identify(
         selection = select(fixed, effects, cfg.selection)
     final = selection.fit
     for a, p in zip(final.active, final.params):
-        if a.effect.name == "input_delay":
-            p["seconds"] = p["samples"] * prep.ts
-        if a.effect.name == "motor_electrical" and rig is not None and rig.motor_r > 0:
-            p["inductance"] = p["te"] * rig.motor_r
+        p.update(a.effect.derived_params(p, ctx))
     probes = probe_columns(prep)
     pf = (prep.filtered(probes, "train"), prep.filtered(probes, "holdout"))
     anchored = any(a.effect.anchors_scale for a in final.active)

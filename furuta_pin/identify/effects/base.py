@@ -158,6 +158,10 @@ class Effect(ABC):
     def params(self, coeffs: np.ndarray, settings: Settings) -> dict[str, float]:
         """Physical parameters from the fitted coefficients and settings."""
 
+    def derived_params(self, params: dict[str, float], ctx: EffectContext) -> dict[str, float]:
+        """Parameters of the report that follow from ``params`` and the log or rig (none by default)."""
+        return {}
+
     def n_params(self, coeffs: np.ndarray) -> int:
         """Parameters counted by the F-test: the linear coefficients and the nonlinear settings."""
         return int(coeffs.size) + int(self.n_nonlinear)

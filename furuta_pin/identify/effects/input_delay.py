@@ -90,8 +90,12 @@ class InputDelay(Effect):
         )
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
-        """``{"samples", "seconds"}`` (seconds filled in by the caller's sample period)."""
+        """``{"samples"}`` (:meth:`derived_params` adds ``seconds``)."""
         return {"samples": float(settings["n"]) + float(coeffs[0])}
+
+    def derived_params(self, params: dict[str, float], ctx: EffectContext) -> dict[str, float]:
+        """``seconds``: the delay in the log's sample period [s]."""
+        return {"seconds": params["samples"] * ctx.prepared.ts}
 
     def feature(self, ctx: EffectContext) -> np.ndarray:
         """The command's rate of change per sample [N m/s]."""

@@ -110,8 +110,13 @@ class MotorElectrical(Effect):
         )
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
-        """``{"te", "b_emf"}`` (the caller adds ``inductance`` from the rig's resistance)."""
+        """``{"te", "b_emf"}`` (:meth:`derived_params` adds ``inductance``)."""
         return {"te": float(settings["te"]), "b_emf": float(coeffs[0])}
+
+    def derived_params(self, params: dict[str, float], ctx: EffectContext) -> dict[str, float]:
+        """``inductance`` = ``te R`` [H], when the rig gives the armature resistance ``R``."""
+        rig = ctx.rig
+        return {"inductance": params["te"] * rig.motor_r} if rig is not None and rig.motor_r > 0 else {}
 
     def feature(self, ctx: EffectContext) -> np.ndarray:
         """The command's rate of change [N m/s]."""
