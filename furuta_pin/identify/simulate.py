@@ -46,6 +46,7 @@ __all__ = [
     "rate_bound",
     "sim_rmse",
     "simulate_windows",
+    "tilt_gravity",
 ]
 
 logger = logging.getLogger(__name__)
@@ -65,12 +66,18 @@ def fitted_model(
     for k, jid in enumerate((model.arm_joint_id, model.pend_joint_id)):
         model.pin_model.inertias[jid] = pin.Inertia.FromDynamicParameters(pi[10 * k : 10 * (k + 1)])
     if tilt is not None:
-        g = float(np.linalg.norm(nominal.pin_model.gravity.linear))
-        tx, ty = tilt
-        gz = -g * math.sqrt(max(0.0, 1.0 - tx * tx - ty * ty))
-        model.pin_model.gravity = pin.Motion(np.array([g * tx, g * ty, gz]), np.zeros(3))
+        tilt_gravity(model, float(np.linalg.norm(nominal.pin_model.gravity.linear)), *tilt)
     model.data = model.pin_model.createData()
     return model
+
+
+def tilt_gravity(model: FurutaModel, g: float, tilt_x: float, tilt_y: float) -> None:
+    """Set ``model``'s gravity, of magnitude ``g``, to the base-frame direction ``(tilt_x, tilt_y, -...)``.
+
+    The caller recreates ``model.data`` once the model is complete.
+    """
+    gz = -g * math.sqrt(max(0.0, 1.0 - tilt_x * tilt_x - tilt_y * tilt_y))
+    model.pin_model.gravity = pin.Motion(np.array([g * tilt_x, g * tilt_y, gz]), np.zeros(3))
 
 
 def fit_model(

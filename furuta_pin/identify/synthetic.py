@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from ..controllers.base import Controller
 from ..errors import DataError
@@ -39,6 +38,7 @@ from .effects import LIBRARY
 from .effects.arm_spring import ArmSpringComponent
 from .effects.torque_gain import TorqueGainComponent
 from .effects.viscous_arm import ViscousArmComponent
+from .simulate import tilt_gravity
 
 __all__ = [
     "STANDARD_PARAM_ERRORS",
@@ -278,9 +278,7 @@ def true_rig(spec: SyntheticSpec) -> Rig:
 def _tilted(model: FurutaModel, tilt_x: float, tilt_y: float) -> FurutaModel:
     """A separate model whose gravity direction has the base-frame components ``(tilt_x, tilt_y)``."""
     out = FurutaModel(model.description, inertia_model=model.inertia_model, rig=model.rig)
-    g = float(np.linalg.norm(model.pin_model.gravity.linear))
-    gz = -g * math.sqrt(max(0.0, 1.0 - tilt_x**2 - tilt_y**2))
-    out.pin_model.gravity = pin.Motion(np.array([g * tilt_x, g * tilt_y, gz]), np.zeros(3))
+    tilt_gravity(out, float(np.linalg.norm(model.pin_model.gravity.linear)), tilt_x, tilt_y)
     out.data = out.pin_model.createData()
     return out
 
