@@ -44,6 +44,7 @@ from furuta_pin.controllers.base import Controller, Wrapper
 from furuta_pin.errors import ControllerError
 from furuta_pin.model import FurutaModel
 from furuta_pin.plant.friction import LuGreParams
+from furuta_pin.simulator import rk4_step
 
 __all__ = ["Observed", "ObserverConfig", "StateObserver"]
 
@@ -174,13 +175,9 @@ class StateObserver:
 
     def _step(self, s: np.ndarray, u: float) -> np.ndarray:
         tau = u - self.friction_torque(s)
-        f, h, x = self.model.dynamics, self.ts, s[:4]
-        k1 = f(x, tau)
-        k2 = f(x + 0.5 * h * k1, tau)
-        k3 = f(x + 0.5 * h * k2, tau)
-        k4 = f(x + h * k3, tau)
+        h = self.ts
         out = s.copy()
-        out[:4] = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        out[:4] = rk4_step(lambda y: self.model.dynamics(y, tau), s[:4], h)
         if self.friction is not None:
             out[4] = self.friction.z_step(float(s[4]), float(s[2]), h)
         return out
