@@ -395,12 +395,7 @@ def presliding_points(
     """
     x = np.asarray(x, dtype=float).reshape(-1)
     u = np.asarray(u, dtype=float).reshape(-1)
-    idx = _rising_transitions(x, u, tau_s, fraction)
-    if idx.size < 2:
-        raise DataError(
-            f"step 4: {idx.size} encoder transitions with |u| < {fraction:g} tau_s on the rising ramp; "
-            "need two (ramp too small or encoder too coarse)"
-        )
+    idx = _enough_transitions(x, u, tau_s, fraction, 2)
     i1, i2 = int(idx[0]), int(idx[-1])
     # u[i] was applied over the sample in which the count changed: take the mean of both ends.
     u1 = 0.5 * (u[i1] + u[i1 - 1])
@@ -427,12 +422,7 @@ def presliding_stiffness(x: np.ndarray, u: np.ndarray, tau_s: float, fraction: f
     """
     x = np.asarray(x, dtype=float).reshape(-1)
     u = np.asarray(u, dtype=float).reshape(-1)
-    idx = _rising_transitions(x, u, tau_s, fraction)
-    if idx.size < 3:
-        raise DataError(
-            f"step 4: {idx.size} encoder transitions with |u| < {fraction:g} tau_s on the rising ramp; "
-            "need three (ramp too small or encoder too coarse)"
-        )
+    idx = _enough_transitions(x, u, tau_s, fraction, 3)
     uu = 0.5 * (u[idx] + u[idx - 1])
     slope = float(np.polyfit(x[idx], -tau_s * np.log(tau_s - uu), 1)[0])
     if not slope > 0.0:
@@ -445,6 +435,18 @@ def _rising_transitions(x: np.ndarray, u: np.ndarray, tau_s: float, fraction: fl
     rising = np.concatenate([[False], np.diff(u) > 0.0])
     change = np.concatenate([[False], np.diff(x) != 0.0])
     return np.flatnonzero(change & rising & (np.abs(u) < fraction * tau_s))
+
+
+def _enough_transitions(x: np.ndarray, u: np.ndarray, tau_s: float, fraction: float, need: int) -> np.ndarray:
+    """:func:`_rising_transitions`, or a DataError when there are fewer than ``need`` (2 or 3)."""
+    idx = _rising_transitions(x, u, tau_s, fraction)
+    if idx.size < need:
+        word = {2: "two", 3: "three"}[need]
+        raise DataError(
+            f"step 4: {idx.size} encoder transitions with |u| < {fraction:g} tau_s on the rising ramp; "
+            f"need {word} (ramp too small or encoder too coarse)"
+        )
+    return idx
 
 
 def transitions(x: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
