@@ -172,7 +172,8 @@ def parse_table(
         body.append(line)
         numbers_of.append(i)
     if not body:
-        cols = f" with the columns {', '.join(required)}" if required else ""
+        listed = ", ".join(required)
+        cols = f" with the columns {listed}" if required and listed not in expected else ""
         raise DataError(f"{source}: empty file (no header, no data); expected {expected}{cols}")
     rows: list[list[str]] = []
     try:

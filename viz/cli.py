@@ -233,6 +233,25 @@ def _save_figure(log: Any, out: Path) -> Path:
     return Path(plot_run(log, out, params=params, title=title))
 
 
+def _figure_format(path: Path) -> str:
+    """The image format named by ``path``'s suffix, one matplotlib writes (else :class:`UsageError`).
+
+    matplotlib would otherwise raise on an unknown suffix, and write ``NAME.png`` for a name
+    without one, so that the file reported would not be the file written.
+    """
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in formats:
+        got = f"suffix {path.suffix!r}" if path.suffix else "no suffix"
+        raise UsageError(
+            f"--out {path}: {got}; expected a figure file name ending in one of "
+            + ", ".join(f".{f}" for f in formats)
+        )
+    return suffix
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = Parser(prog=PROG, description="Views of a saved run (sim.csv).")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -265,6 +284,7 @@ def main(argv: list[str] | None = None) -> int:
             rig_file = args.rig if args.rig not in PRESETS and os.path.lexists(args.rig) else None
         if args.command == "plot":
             args.out = args.out if args.out is not None else args.csv.with_suffix(".png")
+            _figure_format(args.out)
             outputs = {"--out": args.out}
         else:
             outputs = {"--html": args.html}

@@ -250,7 +250,11 @@ def _numbers(
     except ValueError:
         values = ()
     if len(values) != n or len(parts) != n:
-        raise URDFError(f"{source}: {where} must be {n} number{'s' if n > 1 else ''}, got {text!r}")
+        # a xacro macro file holds ${...} and $(...) expressions that only xacro expands
+        hint = (
+            "; the file is xacro: expand it first (xacro FILE.urdf.xacro > FILE.urdf)" if "$" in text else ""
+        )
+        raise URDFError(f"{source}: {where} must be {n} number{'s' if n > 1 else ''}, got {text!r}{hint}")
     if not all(math.isfinite(v) for v in values):
         raise URDFError(f"{source}: {where} must be finite, got {text!r}")
     return values

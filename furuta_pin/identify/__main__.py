@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 from furuta_pin.cli import Parser, add_max_bytes, guard_paths, number
 from furuta_pin.errors import FurutaError
+from furuta_pin.validate import Bound, require_number
 
 if TYPE_CHECKING:
     from furuta_pin.identify.data import MeasuredLog
@@ -143,6 +144,32 @@ MAIN_PARAM = {
 }
 COGGING_PERIODS = 24  # [-] default periods per turn of ``--effect cogging=AMP``
 
+#: The parameters of each ``--effect`` of ``synth`` (those of
+#: :func:`furuta_pin.identify.synthetic.generate`): name -> (required, optional), each
+#: parameter with its bound.
+EFFECT_PARAMS: dict[str, tuple[dict[str, Bound], dict[str, Bound]]] = {
+    "viscous_arm": ({"b": "non_negative"}, {}),
+    "coulomb_arm": ({"tau_pos": "non_negative", "tau_neg": "non_negative"}, {}),
+    "lugre_arm": (
+        {
+            "sigma0": "positive",
+            "sigma1": "non_negative",
+            "tau_c": "non_negative",
+            "tau_s": "non_negative",
+            "v_s": "positive",
+        },
+        {},
+    ),
+    "viscous_pendulum": ({"b": "non_negative"}, {}),
+    "torque_gain": ({"gain": "positive"}, {}),
+    "input_delay": ({"samples": "non_negative"}, {}),
+    "arm_spring": ({"k": "non_negative"}, {"theta_rest": "any"}),
+    "pendulum_offset": ({"offset": "any"}, {}),
+    "base_tilt": ({}, {"tilt_x": "any", "tilt_y": "any"}),
+    "motor_electrical": ({"km": "positive", "r": "positive", "l": "positive"}, {}),
+    "cogging": ({"amplitude": "any"}, {"periods": "positive"}),
+}
+
 
 def _synth_parser() -> argparse.ArgumentParser:
     p = Parser(prog="python -m furuta_pin.identify synth", description="write a synthetic identification log")
@@ -152,7 +179,8 @@ def _synth_parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="NAME[:PARAM]=VALUE",
-        help="a true effect: viscous_arm=3e-4, coulomb_arm:tau_pos=2e-3, cogging=2e-3, cogging:periods=36",
+        help="a true effect: viscous_arm=3e-4, coulomb_arm:tau_pos=2e-3 with coulomb_arm:tau_neg=1.5e-3, "
+        "cogging=2e-3, cogging:periods=36 (repeatable)",
     )
     p.add_argument(
         "--outside", action="append", default=[], metavar="EXPR", help="a torque outside the library [N m]"
@@ -184,6 +212,26 @@ def _effects(items: list[str]) -> dict[str, dict[str, float]]:
                 "or NAME:PARAM=VALUE with a finite number"
             )
         out.setdefault(name, {})[param] = number
+    for name, params in out.items():
+        if name not in EFFECT_PARAMS:
+            raise DataError(f"--effect {name}: unknown effect; expected one of {', '.join(EFFECT_PARAMS)}")
+        required, optional = EFFECT_PARAMS[name]
+        form = ", ".join(f"{name}:{k}=VALUE" for k in (*required, *optional))
+        unknown = sorted(set(params) - set(required) - set(optional))
+        missing = [k for k in required if k not in params]
+        if unknown or missing:
+            what = (
+                f"unknown parameter(s) {', '.join(unknown)}" if unknown else f"missing {', '.join(missing)}"
+            )
+            optional_text = f" ({', '.join(optional)} optional)" if optional else ""
+            raise DataError(f"--effect {name}: {what}; expected {form}{optional_text}")
+        for k, value in params.items():
+            require_number(f"--effect {name}:{k}", value, bound={**required, **optional}[k], error=DataError)
+    periods = out.get("cogging", {}).get("periods", 1.0)
+    if not periods.is_integer():
+        raise DataError(
+            f"--effect cogging:periods must be a whole number of periods per turn, got {periods:g}"
+        )
     return out
 
 

@@ -117,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
         _check(args, argv)
     except (SystemExit, FurutaError) as exc:
         return exit_status(exc)
-    logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="INFO %(message)s")
+    # every note of the conversion is printed below (stdout); stderr gets only the warnings
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s: %(message)s")
     try:
         from furuta_pin.io.canonical import write_canonical
         from furuta_pin.io.convert import convert
