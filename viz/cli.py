@@ -284,11 +284,12 @@ def main(argv: list[str] | None = None) -> int:
             rig_file = args.rig if args.rig not in PRESETS and os.path.lexists(args.rig) else None
         if args.command == "plot":
             args.out = args.out if args.out is not None else args.csv.with_suffix(".png")
-            _figure_format(args.out)
             outputs = {"--out": args.out}
         else:
             outputs = {"--html": args.html}
         guard_paths(inputs=[args.csv, rig_file], outputs=outputs, max_bytes=args.max_bytes)
+        if args.command == "plot":
+            _figure_format(args.out)
         log = read_csv_log(args.csv, args.max_bytes)
         if args.command == "replay":
             check_frames(args, float(log.t[-1] - log.t[0]))
