@@ -45,6 +45,7 @@ from furuta_pin.errors import DataError
 from furuta_pin.identify.base_params import BaseParameters, standard_from_base
 from furuta_pin.identify.candidate import CandidateEffect
 from furuta_pin.identify.effects import Effect, SimContext, registry
+from furuta_pin.identify.effects.base import compose_components
 from furuta_pin.identify.fit import Active
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.plant.base import PlantComponent
@@ -295,23 +296,25 @@ class SavedModel:
         return self.model
 
     def components(self, model: FurutaModel, ts: float) -> tuple[list[PlantComponent], list[str]]:
-        """The plant components of a closed-loop run, and the effects that are not one.
+        """The plant components of a closed-loop run, and the effects left out (with why).
 
-        An effect whose component needs the logged command (the fractional input delay,
-        the motor's first command) is listed instead: a closed loop has no logged command.
+        The effects compose as in the identification's replays
+        (:func:`~furuta_pin.identify.effects.base.compose_components`): the input delay is
+        the plant's delay queue starting empty, the armature lag the plant's
+        torque-commanded armature as the actuator. When the model itself declares a motor
+        (a voltage drive), the declared armature runs and ``motor_electrical`` is left out.
         """
-        comps: list[PlantComponent] = []
+        from furuta_pin.model.declared import declared
+
         skipped: list[str] = []
+        chosen = []
         for e in self.effects:
-            if e.effect.name in ("input_delay", "motor_electrical"):
-                skipped.append(e.effect.name)
+            if e.effect.name == "motor_electrical" and declared(model).motor is not None:
+                skipped.append("motor_electrical (the model declares its motor, whose armature runs instead)")
                 continue
-            c = e.effect.component(e.params, SimContext(model=model, tau=np.zeros(1), ts=ts, start=0))
-            if c is not None:
-                comps.append(c)
-            elif e.effect.measurement_offset(e.params).any() or e.effect.gravity_tilt(e.params) is not None:
-                continue
-        return comps, skipped
+            chosen.append((e.effect, e.params))
+        sim = SimContext(model=model, tau=np.zeros(1), ts=ts, start=0, logged=False)
+        return compose_components(chosen, sim), skipped
 
 
 def _check_target(folder: Path, inputs: list[Path]) -> None:

@@ -32,11 +32,11 @@ import numpy as np
 import pinocchio as pin
 
 from furuta_pin.identify.base_params import BaseParameters, standard_from_base
-from furuta_pin.identify.effects.base import Effect, SimContext
+from furuta_pin.identify.effects.base import Effect, SimContext, compose_components
 from furuta_pin.identify.fit import FitResult
 from furuta_pin.identify.regression import Prepared
 from furuta_pin.model.dynamics import FurutaModel
-from furuta_pin.sim.simulator import Plant, PlantComponent
+from furuta_pin.sim.simulator import Plant
 
 __all__ = [
     "SimRMSE",
@@ -152,12 +152,7 @@ def _window(
     tau = prep.log.tau
     h = ts / SUBSTEPS
     sim = SimContext(model=model, tau=tau, ts=ts, start=w0)
-    comps: list[PlantComponent] = []
-    for eff, params in effects:
-        c = eff.component(params, sim)
-        if c is not None:
-            comps.append(c)
-    plant = Plant(model, comps)
+    plant = Plant(model, compose_components(effects, sim))
     s = plant.initial_state(np.concatenate((prep.q[w0] - offset, prep.v[w0])))
     out = np.full((length, 2), np.nan)
     with np.errstate(all="ignore"):

@@ -11,9 +11,13 @@ The excitation (:class:`Excitation`) keeps the pendulum hanging and drives the a
 with a PD loop to a multisine reference plus a multisine dither, so that the arm
 sweeps a range of angles and velocity reversals and the pendulum swings.
 
-Effects missing from the friction and motor modules are written here as small
-plant components: viscous arm friction, a cable spring, a torque gain, a
-fractional input delay and a voltage-driven DC motor. Torques outside the library
+The true effects are the simulator's own plant components, composed exactly as the
+identification's replays and ``sim --model`` compose them
+(:func:`furuta_pin.identify.effects.base.compose_components`): the arm's one friction law
+(set-valued Coulomb, LuGre, viscous), the pendulum damping, the arm spring, the torque
+gain, the input delay queue and the voltage-driven armature of :mod:`furuta_pin.plant`. A
+motor is simulated in torque units (the command is the static torque ``km V / R``, the
+logged voltage ``tau R / km``), which is the same armature as a voltage command. Torques outside the library
 (cogging periodic in the arm angle, ``SyntheticSpec.ripple``, and any expression in
 ``SyntheticSpec.outside``) are the candidate effect's component (:mod:`.candidate`).
 """
@@ -31,23 +35,17 @@ from furuta_pin.description.rig import Rig, get_rig
 from furuta_pin.errors import DataError
 from furuta_pin.identify.candidate import CandidateComponent, Expression, parse_candidate
 from furuta_pin.identify.data import MeasuredLog
-from furuta_pin.identify.effects import LIBRARY
-from furuta_pin.identify.effects.arm_spring import ArmSpringComponent
-from furuta_pin.identify.effects.torque_gain import TorqueGainComponent
-from furuta_pin.identify.effects.viscous_arm import ViscousArmComponent
+from furuta_pin.identify.effects import LIBRARY, Effect, SimContext, registry
+from furuta_pin.identify.effects.base import compose_components
 from furuta_pin.identify.simulate import tilt_gravity
 from furuta_pin.model.dynamics import FurutaModel
-from furuta_pin.plant.friction import ArmFriction, CoulombViscous, LuGreParams, PendulumDamping
-from furuta_pin.plant.motor import DCMotorParams
 from furuta_pin.plant.sensors import SensorConfig
 from furuta_pin.sim.simulator import Plant, PlantComponent, SimConfig, Simulator
 
 __all__ = [
     "STANDARD_PARAM_ERRORS",
     "Excitation",
-    "FractionalDelay",
     "SyntheticSpec",
-    "VoltageMotor",
     "generate",
     "true_rig",
 ]
@@ -67,81 +65,6 @@ logger = logging.getLogger(__name__)
 RIPPLE_PHASE = (
     0.3  # [rad] phase of the cogging torque ``A sin(n theta_arm + phase)`` of ``SyntheticSpec.ripple``
 )
-
-
-class FractionalDelay(PlantComponent):
-    """The held command reaches the arm ``fraction * Ts`` late (adds ``u_prev - u`` meanwhile).
-
-    An implicit component with state ``(u_prev, u_current, time since the sample)``;
-    choose the simulator's substep so that ``fraction * Ts`` is a whole number of substeps.
-    Whole samples of delay are the simulator's ``SimConfig.delay``.
-
-    Args:
-        fraction: the fractional part of the delay, in samples, in ``[0, 1)``.
-        ts: the sample period [s].
-    """
-
-    name = "fractional_delay"
-    n_states = 3
-    implicit = True
-
-    def __init__(self, fraction: float, ts: float) -> None:
-        if not 0.0 <= fraction < 1.0:
-            raise ValueError(f"FractionalDelay field 'fraction' must be in [0, 1), got {fraction!r}")
-        self.delay = float(fraction) * float(ts)
-
-    def initial_state(self, x0: np.ndarray) -> np.ndarray:
-        """No previous command: ``(0, 0, 0)``."""
-        return np.zeros(3)
-
-    def _prev_and_time(self, z: np.ndarray, u: float) -> tuple[float, float]:
-        if u != z[1]:
-            return float(z[1]), 0.0
-        return float(z[0]), float(z[2])
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """The previous command during the first ``fraction * Ts`` of a sample [N m]."""
-        prev, t_in = self._prev_and_time(z, u)
-        if t_in < self.delay - 1e-12:
-            return np.array([prev - u, 0.0])
-        return np.zeros(2)
-
-    def substep_update(
-        self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
-    ) -> np.ndarray:
-        """Advance the time since the sample started."""
-        prev, t_in = self._prev_and_time(z, u)
-        return np.array([prev, u, t_in + h])
-
-
-class VoltageMotor(PlantComponent):
-    """A DC motor driven by the command as a voltage: ``L di/dt = V - R i - kb w``, torque ``km i``.
-
-    The actuator of the plant (Hernández-Guzmán section 15.7); the armature current is
-    advanced exactly over each substep by :meth:`DCMotorParams.current_step`.
-
-    Args:
-        motor: the armature parameters.
-    """
-
-    name = "voltage_motor"
-    n_states = 1
-    is_actuator = True
-    implicit = True
-
-    def __init__(self, motor: DCMotorParams) -> None:
-        self.motor = motor
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """The motor torque ``km i`` [N m]."""
-        return np.array([self.motor.km * float(z[0]), 0.0])
-
-    def substep_update(
-        self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
-    ) -> np.ndarray:
-        """The exact armature current after the substep at the substep's mean speed."""
-        omega = 0.5 * (float(x_old[2]) + float(x_new[2]))
-        return np.array([self.motor.current_step(float(z[0]), u, omega, h)])
 
 
 class Excitation(Controller):
@@ -291,29 +214,19 @@ def generate(spec: SyntheticSpec) -> MeasuredLog:
     eff = spec.effects
     if "base_tilt" in eff:
         model = _tilted(model, eff["base_tilt"].get("tilt_x", 0.0), eff["base_tilt"].get("tilt_y", 0.0))
-    comps: list[PlantComponent] = []
-    if "viscous_arm" in eff:
-        comps.append(ViscousArmComponent(eff["viscous_arm"]["b"]))
-    if "coulomb_arm" in eff:
-        p = eff["coulomb_arm"]
-        comps.append(ArmFriction(model, CoulombViscous(tau_c=(p["tau_pos"], p["tau_neg"]))))
-    if "lugre_arm" in eff:
-        p = eff["lugre_arm"]
-        lugre = LuGreParams(
-            sigma0=p["sigma0"],
-            sigma1=p["sigma1"],
-            sigma2=0.0,
-            tau_c=p["tau_c"],
-            tau_s=p["tau_s"],
-            v_s=p["v_s"],
-        )
-        comps.append(ArmFriction(model, lugre))
-    if "viscous_pendulum" in eff:
-        comps.append(PendulumDamping(eff["viscous_pendulum"]["b"]))
-    if "arm_spring" in eff:
-        comps.append(ArmSpringComponent(eff["arm_spring"]["k"], eff["arm_spring"].get("theta_rest", 0.0)))
-    if "torque_gain" in eff:
-        comps.append(TorqueGainComponent(eff["torque_gain"]["gain"]))
+    # the true effects through the one composition of the identification's replays and ``sim --model``
+    reg = registry()
+    truths: list[tuple[Effect, dict[str, float]]] = []
+    for name, p in eff.items():
+        if name == "motor_electrical":
+            # the voltage-driven armature, in the torque units of the other effects: the command is the
+            # static torque km V / R, te = L / R and b_emf = km^2 / R (plant.drive.armature_lag)
+            p = {"te": p["l"] / p["r"], "b_emf": p["km"] ** 2 / p["r"]}
+        elif name == "arm_spring":
+            p = {"theta_rest": 0.0, **p}
+        truths.append((reg[name], dict(p)))
+    sim = SimContext(model=model, tau=np.zeros(1), ts=spec.ts, start=0, logged=False)
+    comps: list[PlantComponent] = compose_components(truths, sim)
     if spec.ripple is not None:
         # cogging is an expression torque: the candidate effect's component is its one implementation
         amplitude, periods = spec.ripple[0], int(spec.ripple[1])
@@ -323,27 +236,14 @@ def generate(spec: SyntheticSpec) -> MeasuredLog:
     for text in spec.outside:
         joint, expression = parse_candidate(text)
         comps.append(CandidateComponent(expression, joint, 1.0))
-    whole = 0
-    if "input_delay" in eff:
-        samples = float(eff["input_delay"]["samples"])
-        whole = int(math.floor(samples))
-        frac = samples - whole
-        if frac > 0:
-            comps.append(FractionalDelay(frac, spec.ts))
-    volt_gain = 1.0
-    if "motor_electrical" in eff:
-        p = eff["motor_electrical"]
-        motor = DCMotorParams(km=p["km"], kb=p["km"], r=p["r"], l=p["l"])
-        comps.append(VoltageMotor(motor))
-        volt_gain = p["km"] / p["r"]
     limit = spec.torque_scale
     if limit is None:
         limit = 0.8 * nominal.torque_limit if math.isfinite(nominal.torque_limit) else 0.08
     inertia = nominal.arm_inertia + nominal.pend_mass * nominal.arm_length**2
-    ctrl = Excitation(inertia, limit, seed=spec.seed, gain=volt_gain)
+    ctrl = Excitation(inertia, limit, seed=spec.seed)
     cpr = spec.counts_per_rev if spec.counts_per_rev is not None else nominal.counts_per_rev
     sensors = SensorConfig(counts_per_rev=cpr, noise_std=spec.noise_std, velocity="backward", seed=spec.seed)
-    cfg = SimConfig(ts=spec.ts, duration=spec.duration, substep=spec.substep, delay=whole)
+    cfg = SimConfig(ts=spec.ts, duration=spec.duration, substep=spec.substep)
     x0 = np.array([0.0, math.pi, 0.0, 0.0])
     log = Simulator(Plant(model, comps), ctrl, cfg, sensors).run(x0)
     assert log.x_meas is not None
@@ -353,12 +253,10 @@ def generate(spec: SyntheticSpec) -> MeasuredLog:
     theta += np.pi / np.asarray(cpr, dtype=float)
     if "pendulum_offset" in eff:
         theta[:, 1] += eff["pendulum_offset"]["offset"]
-    cmd = log.tau_cmd
+    tau = log.tau_cmd
     voltage = None
-    tau = cmd
     if "motor_electrical" in eff:
-        voltage = cmd.copy()
-        tau = volt_gain * cmd
+        voltage = tau * (eff["motor_electrical"]["r"] / eff["motor_electrical"]["km"])
     logger.info("generated a %.1f s synthetic log with effects %s", spec.duration, sorted(eff))
     return MeasuredLog(
         t=log.t,

@@ -52,6 +52,7 @@ __all__ = [
     "StribeckStatic",
     "acosta_table2_inertia",
     "acosta_table2_lugre",
+    "sliding_sign",
 ]
 
 logger = logging.getLogger(__name__)
@@ -89,6 +90,27 @@ def _select(pair: Pair, v: np.ndarray | float) -> np.ndarray | float:
     if isinstance(v, float):
         return pair[0] if v >= 0.0 else pair[1]
     return np.where(np.asarray(v) >= 0.0, pair[0], pair[1])
+
+
+def sliding_sign(v: np.ndarray | float, eps: float = 0.0) -> np.ndarray | float:
+    """The sign of the sliding branch of Coulomb friction, optionally regularised.
+
+    ``eps = 0`` is the exact ``sgn(v)`` of the plant's set-valued law (:class:`CoulombViscous`
+    while sliding; at ``v = 0`` the plant sticks instead). ``eps > 0`` is ``tanh(v / eps)``,
+    the regularisation the identification's regression column uses (a function of a
+    measured velocity whose sign is uncertain within about ``eps`` near a reversal);
+    ``tanh(v / eps) -> sgn(v)`` as ``eps -> 0`` and differs from it by less than
+    ``2 exp(-2 |v| / eps)``.
+
+    Args:
+        v: velocity [rad/s].
+        eps: regularisation velocity [rad/s], ``>= 0``.
+    """
+    if eps < 0.0:
+        raise ValueError(f"sliding_sign: eps must be >= 0 rad/s, got {eps!r}")
+    if eps == 0.0:
+        return np.sign(v)
+    return np.tanh(np.asarray(v) / eps) if not isinstance(v, float) else math.tanh(v / eps)
 
 
 def phi(x: float) -> float:
@@ -175,6 +197,25 @@ class LuGreParams:
         x = a * h
         return z * math.exp(-x) + v * h * phi(x)
 
+    def z_series(self, v: np.ndarray, h: float, z0: float = 0.0) -> np.ndarray:
+        """The bristle state after each of a series of substeps of held velocities ``v`` [rad].
+
+        :meth:`z_step` applied in turn (the same exact update, vectorised over its
+        coefficients); returns ``z`` at the ``len(v) + 1`` substep ends, ``z0`` first.
+        """
+        v = np.asarray(v, dtype=float)
+        x = self.sigma0 * np.abs(v) / np.asarray(self.g(v)) * h
+        e = np.exp(-x)
+        ph = np.where(x < 1e-8, 1.0 - 0.5 * x, -np.expm1(-x) / np.maximum(x, 1e-300))  # phi(x), vectorised
+        drive = v * h * ph
+        z = np.empty(v.size + 1)
+        zk = float(z0)
+        z[0] = zk
+        for k in range(v.size):
+            zk = zk * e[k] + drive[k]
+            z[k + 1] = zk
+        return z
+
     def mirrored(self) -> LuGreParams:
         """The same friction with the (+) and (-) columns swapped (motion seen in reverse)."""
         return LuGreParams(
@@ -251,9 +292,12 @@ class CoulombViscous:
         """Largest static friction when pushed in ``direction`` [N m]."""
         return float(_select(self.tau_c, direction))  # type: ignore[arg-type]  # a Pair after __post_init__
 
-    def torque(self, v: np.ndarray | float) -> np.ndarray | float:
-        """The friction torque while sliding (0 at ``v = 0``) [N m]."""
-        return _select(self.tau_c, v) * np.sign(v) + _select(self.sigma2, v) * v  # type: ignore[arg-type]  # a Pair after __post_init__
+    def torque(self, v: np.ndarray | float, eps: float = 0.0) -> np.ndarray | float:
+        """The friction torque while sliding, ``tau_c sgn(v) + sigma2 v`` (0 at ``v = 0``) [N m].
+
+        ``eps > 0`` regularises the sign (:func:`sliding_sign`); the plant uses ``eps = 0``.
+        """
+        return _select(self.tau_c, v) * sliding_sign(v, eps) + _select(self.sigma2, v) * v  # type: ignore[arg-type]  # a Pair after __post_init__
 
 
 @dataclass(frozen=True)

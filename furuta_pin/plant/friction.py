@@ -76,9 +76,13 @@ class PendulumDamping(PlantComponent):
             raise ValueError(f"PendulumDamping field 'c_p' must be >= 0 N m s/rad, got {c_p!r}")
         self.c_p = c_p
 
+    def torque(self, v: np.ndarray | float) -> np.ndarray | float:
+        """The damping torque on the pendulum, ``-c_p v``, for the pendulum rate(s) ``v`` [N m]."""
+        return -self.c_p * v
+
     def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
         """The torque ``(0, -c_p dtheta_pend)`` [N m]."""
-        return np.array([0.0, -self.c_p * x[3]])
+        return np.array([0.0, self.torque(float(x[3]))])
 
 
 class DeadZoneInput(PlantComponent):

@@ -86,8 +86,9 @@ class DCMotorParams:
     current_limit: float = math.inf  # [A]
 
     def __post_init__(self) -> None:
-        for name in ("km", "kb", "r", "l"):
+        for name in ("km", "r", "l"):
             _check("DCMotorParams", name, getattr(self, name), positive=True)
+        _check("DCMotorParams", "kb", self.kb, positive=False)  # 0: no back-emf (a normalised armature)
         _check("DCMotorParams", "current_limit", self.current_limit, positive=True, allow_inf=True)
 
     def current_step(self, i0: float, voltage: float, omega: float, h: float) -> float:

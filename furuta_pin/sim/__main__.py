@@ -317,7 +317,7 @@ def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[o
         fields["ts"] = saved.ts
     comps, skipped = saved.components(saved.simulation_model(), float(fields["ts"]))  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
     if skipped:
-        logger.warning("the closed loop leaves out %s (they need a logged command)", ", ".join(skipped))
+        logger.warning("the closed loop leaves out %s", ", ".join(skipped))
     return tuple(comps)
 
 

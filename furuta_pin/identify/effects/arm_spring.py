@@ -1,4 +1,9 @@
-"""``arm_spring``: the torque of a cable or slip ring, ``e_arm = -k (theta_arm - theta_rest)``."""
+"""``arm_spring``: the torque of a cable or slip ring, ``e_arm = -k (theta_arm - theta_rest)``.
+
+The law is the plant's :func:`furuta_pin.plant.spring.spring_torque`; the two regression
+columns are that law per unit ``k`` and per unit ``k theta_rest``, and in simulation the
+effect is the plant's :class:`~furuta_pin.plant.spring.ArmSpring`.
+"""
 
 from __future__ import annotations
 
@@ -6,27 +11,10 @@ import numpy as np
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext, SimContext
 from furuta_pin.plant.base import PlantComponent
+from furuta_pin.plant.spring import ArmSpring as ArmSpringComponent
+from furuta_pin.plant.spring import spring_torque
 
-__all__ = ["EFFECT", "ArmSpring", "ArmSpringComponent"]
-
-
-class ArmSpringComponent(PlantComponent):
-    """The spring torque ``(-k (theta_arm - theta_rest), 0)``.
-
-    Args:
-        k: stiffness [N m/rad].
-        theta_rest: rest angle [rad].
-    """
-
-    name = "arm_spring"
-
-    def __init__(self, k: float, theta_rest: float = 0.0) -> None:
-        self.k = float(k)
-        self.theta_rest = float(theta_rest)
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """The spring torque [N m]."""
-        return np.array([-self.k * (x[0] - self.theta_rest), 0.0])
+__all__ = ["EFFECT", "ArmSpring"]
 
 
 class ArmSpring(Effect):
@@ -39,10 +27,12 @@ class ArmSpring(Effect):
     summary = "e_arm = -k (theta_arm - theta_rest)"
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
-        """Columns ``-theta_arm`` and ``1``."""
+        """Columns ``spring_torque(theta_arm, 1, 0) = -theta_arm`` and ``spring_torque(0, 1, 1) = 1``."""
         qa = ctx.prepared.interval_mean(ctx.prepared.q[:, 0])
+        per_k = np.asarray(spring_torque(qa, 1.0, 0.0))
+        per_k_rest = np.asarray(spring_torque(np.zeros_like(qa), 1.0, 1.0))
         return Design.linear(
-            [ctx.arm(-qa), ctx.arm(np.ones_like(qa))], ("k", "k_theta_rest"), lower=[0.0, -np.inf]
+            [ctx.arm(per_k), ctx.arm(per_k_rest)], ("k", "k_theta_rest"), lower=[0.0, -np.inf]
         )
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
@@ -56,8 +46,8 @@ class ArmSpring(Effect):
         return ctx.prepared.interval_mean(ctx.prepared.q[:, 0])
 
     def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
-        """The spring torque."""
-        return ArmSpringComponent(params["k"], params["theta_rest"])
+        """The plant's arm spring."""
+        return ArmSpringComponent(max(params["k"], 0.0), params["theta_rest"])
 
 
 EFFECT = ArmSpring()

@@ -28,6 +28,9 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from furuta_pin.errors import DataError
+from furuta_pin.model.friction import CoulombViscous, LuGreParams
+
 if TYPE_CHECKING:
     from furuta_pin.description.rig import Rig
     from furuta_pin.identify.base_params import BaseParameters
@@ -36,7 +39,7 @@ if TYPE_CHECKING:
     from furuta_pin.model.dynamics import FurutaModel
     from furuta_pin.sim.simulator import PlantComponent
 
-__all__ = ["Design", "Effect", "EffectContext", "SimContext"]
+__all__ = ["Design", "Effect", "EffectContext", "SimContext", "arm_friction_law", "compose_components"]
 
 Settings = dict[str, float]
 
@@ -84,12 +87,15 @@ class SimContext:
         tau: the logged command per sample, (N,) [N m].
         ts: sample period [s].
         start: the sample index where the current window starts.
+        logged: ``tau`` is a logged command the run replays; False in a closed loop (no
+            command before the run, ``tau`` unused).
     """
 
     model: FurutaModel
     tau: np.ndarray
     ts: float
     start: int = 0
+    logged: bool = True
 
 
 @dataclass
@@ -183,7 +189,18 @@ class Effect(ABC):
         return ctx.prepared.interval_mean(ctx.prepared.v[:, 0])
 
     def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent | None:
-        """The plant component that adds this effect in simulation (None if it is not a torque)."""
+        """The plant component that adds this effect in simulation (None if it is not a torque).
+
+        An arm-friction effect returns None here and gives :meth:`arm_friction` instead.
+        """
+        return None
+
+    def arm_friction(self, params: dict[str, float]) -> dict[str, object] | None:
+        """This effect's fields of the arm's one friction law, or None (see :func:`compose_components`).
+
+        Keys: ``tau_c`` ((+, -) Coulomb levels), ``sigma2`` (viscous), ``lugre`` (the LuGre
+        parameters but ``sigma2``).
+        """
         return None
 
     def measurement_offset(self, params: dict[str, float]) -> np.ndarray:
@@ -241,6 +258,63 @@ def stuck_intervals(prep: Prepared) -> np.ndarray:
     return np.flatnonzero(touch)
 
 
-def tanh_sign(v: np.ndarray, eps: float) -> np.ndarray:
-    """A smooth sign, ``tanh(v / eps)``."""
-    return np.tanh(np.asarray(v) / eps)
+def arm_friction_law(fields: list[dict[str, object]]) -> CoulombViscous | LuGreParams | None:
+    """The arm's one friction law from the effects' :meth:`Effect.arm_friction` fields.
+
+    Viscous and Coulomb fields make one :class:`~furuta_pin.model.friction.CoulombViscous`
+    ``tau_c sgn(v) + sigma2 v`` (set-valued at rest); LuGre fields one
+    :class:`~furuta_pin.model.friction.LuGreParams` with the viscous ``sigma2``.
+
+    Raises:
+        DataError: both Coulomb and LuGre levels are given (two models of one level).
+    """
+    merged: dict[str, object] = {}
+    for f in fields:
+        for key, value in f.items():
+            if key in merged:
+                raise DataError(f"two effects give the arm friction's {key!r}; a model has one")
+            merged[key] = value
+    if not merged:
+        return None
+    sigma2 = float(merged.get("sigma2", 0.0))  # type: ignore[arg-type]  # a float from the effect
+    if "lugre" in merged:
+        if "tau_c" in merged:
+            raise DataError("coulomb_arm and lugre_arm both give the arm's Coulomb level; a model has one")
+        return LuGreParams(sigma2=sigma2, **merged["lugre"])  # type: ignore[arg-type]  # the effect's fields
+    return CoulombViscous(tau_c=merged.get("tau_c", 0.0), sigma2=sigma2)  # type: ignore[arg-type]  # a Pair
+
+
+def compose_components(
+    effects: list[tuple[Effect, dict[str, float]]], sim: SimContext
+) -> list[PlantComponent]:
+    """The plant components of a model's effects: one per torque effect, one arm friction for all.
+
+    The arm-friction effects (viscous, Coulomb, LuGre) become one
+    :class:`~furuta_pin.plant.friction.ArmFriction` of :func:`arm_friction_law` (the
+    simulator's set-valued friction, an implicit component), or, for a viscous arm alone,
+    the explicit :class:`~furuta_pin.plant.viscous.ArmViscous` of the same law; every other
+    effect gives its :meth:`Effect.component`. This is the one composition that the
+    identification's replays, the synthetic logs and ``sim --model`` use.
+    """
+    from furuta_pin.plant.friction import ArmFriction
+    from furuta_pin.plant.viscous import ArmViscous
+
+    comps: list[PlantComponent] = []
+    fields = []
+    command_is_torque = True
+    for eff, params in effects:
+        f = eff.arm_friction(params)
+        if f is not None:
+            fields.append(f)
+            continue
+        c = eff.component(params, sim)
+        if c is not None:
+            comps.append(c)
+            command_is_torque = command_is_torque and not c.is_actuator
+    law = arm_friction_law(fields)
+    if isinstance(law, CoulombViscous) and law.tau_c == (0.0, 0.0):
+        comps.append(ArmViscous(law))
+    elif law is not None:
+        # with an actuator the command is not the arm torque: no feed-through of a command jump
+        comps.append(ArmFriction(sim.model, law, command_is_torque=command_is_torque))
+    return comps

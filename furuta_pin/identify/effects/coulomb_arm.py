@@ -1,68 +1,58 @@
-"""``coulomb_arm``: asymmetric Coulomb friction on the arm.
+"""``coulomb_arm``: asymmetric Coulomb friction on the arm, the sliding branch of the plant's law.
 
-``e_arm = -(tau_pos s+(v) + tau_neg s-(v))`` with ``s = tanh(v / eps)``, ``s+ = max(s, 0)``,
-``s- = min(s, 0)`` and ``eps = 0.02`` rad/s: the (+) and (-) levels of Acosta Table 2,
-with a smooth sign so that the model is a function of the measured velocity (the
-quantised rate is uncertain to a few hundredths of a rad/s near a reversal).
+The law is the plant's set-valued Coulomb friction
+(:class:`furuta_pin.model.friction.CoulombViscous`, composed by
+:class:`furuta_pin.plant.friction.ArmFriction`): while the arm slides its torque is
+``-tau_c sgn(v)`` with ``tau_c = tau_pos`` for ``v > 0`` and ``tau_neg`` for ``v < 0`` (the (+)
+and (-) levels of Acosta Table 2); while it sticks, the torque is whatever holds it, up to
+the breakaway level. In simulation the effect *is* that component, merged with
+:mod:`.viscous_arm`'s ``sigma2`` into one ``CoulombViscous`` (:func:`.base.compose_components`).
 
-Sticking. While the arm sticks, Coulomb friction is set-valued: its torque is
-whatever holds the arm (the reaction of ``dtheta_arm = 0``), not a function of the
-measured velocity, whose sign is uncertain there. In those intervals
-(:func:`.base.stuck_intervals`) the arm's torque is the reaction, on the training
-and the held-out segment alike (:meth:`furuta_pin.identify.fit.Fitter._rows`); the
-reaction is not a parameter of the effect.
+Regression column. The two columns are that law's sliding branch,
+``CoulombViscous(tau_c=(1, 0)).torque(v, eps)`` and ``CoulombViscous(tau_c=(0, 1)).torque(v, eps)``
+(negated), evaluated with the regularised sign of
+:func:`furuta_pin.model.friction.sliding_sign`, ``tanh(v / eps)`` with :data:`EPS` = 0.02 rad/s.
+The regularisation is for the fit's numerics only: the velocity is measured from
+quantised angles and is uncertain to a few hundredths of a rad/s near a reversal, where
+``sgn`` of the measurement would flip the column on noise. Outside ``|v| < 2 eps`` the
+column and the exact sign differ by less than ``2 exp(-4) = 4 %`` of the level, and the
+fitted levels are the plant's ``tau_c`` (the round-trip test identifies a log simulated with
+the set-valued law and finds them back).
+
+Sticking. While the arm sticks, the friction is set-valued: its torque is the reaction of
+``dtheta_arm = 0``, not a function of the measured velocity. In those intervals
+(:func:`.base.stuck_intervals`) the arm's torque is the reaction, on the training and the
+held-out segment alike (:meth:`furuta_pin.identify.fit.Fitter._rows`); the reaction is not
+a parameter of the effect.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from furuta_pin.identify.effects.base import (
-    Design,
-    Effect,
-    EffectContext,
-    SimContext,
-    stuck_intervals,
-    tanh_sign,
-)
-from furuta_pin.plant.base import PlantComponent
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, stuck_intervals
+from furuta_pin.model.friction import CoulombViscous
 
-__all__ = ["EPS", "EFFECT", "CoulombArm", "CoulombArmComponent"]
+__all__ = ["EFFECT", "EPS", "CoulombArm"]
 
-EPS = 0.02  # [rad/s] velocity scale of the smooth sign
+EPS = 0.02  # [rad/s] regularisation velocity of the sliding sign in the regression column
 
-
-class CoulombArmComponent(PlantComponent):
-    """The smooth asymmetric Coulomb torque on the arm.
-
-    Args:
-        tau_pos: level for positive velocity [N m].
-        tau_neg: level (magnitude) for negative velocity [N m].
-    """
-
-    name = "coulomb_arm"
-
-    def __init__(self, tau_pos: float, tau_neg: float) -> None:
-        self.tau_pos = float(tau_pos)
-        self.tau_neg = float(tau_neg)
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """The friction torque [N m]."""
-        s = float(np.tanh(x[2] / EPS))
-        return np.array([-(self.tau_pos * max(s, 0.0) + self.tau_neg * min(s, 0.0)), 0.0])
+_UNIT_POS = CoulombViscous(tau_c=(1.0, 0.0))
+_UNIT_NEG = CoulombViscous(tau_c=(0.0, 1.0))
 
 
 class CoulombArm(Effect):
     """Asymmetric Coulomb friction; parameters ``tau_pos``, ``tau_neg`` [N m] >= 0."""
 
     name = "coulomb_arm"
-    summary = "e_arm = -(tau_pos s+(v) + tau_neg s-(v)), s = tanh(v / 0.02 rad/s)"
+    summary = "e_arm = -tau_c sgn(v) while sliding (tau_pos for v > 0, tau_neg for v < 0), set-valued at rest"
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
-        """Two columns, ``-s+`` and ``-s-``."""
-        s = tanh_sign(ctx.prepared.v_slow[:, 0], EPS)
-        pos = ctx.arm(-ctx.prepared.interval_mean(np.maximum(s, 0.0)))
-        neg = ctx.arm(-ctx.prepared.interval_mean(np.minimum(s, 0.0)))
+        """Two columns: the law's sliding torque per unit (+) and (-) level, sign regularised by :data:`EPS`."""
+        v = ctx.prepared.v_slow[:, 0]
+        m = ctx.prepared.interval_mean
+        pos = ctx.arm(-m(np.asarray(_UNIT_POS.torque(v, EPS))))
+        neg = ctx.arm(-m(np.asarray(_UNIT_NEG.torque(v, EPS))))
         return Design.linear([pos, neg], ("tau_pos", "tau_neg"), lower=[0.0, 0.0])
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
@@ -73,9 +63,10 @@ class CoulombArm(Effect):
         """``{"tau_pos", "tau_neg"}`` [N m]."""
         return {"tau_pos": float(coeffs[0]), "tau_neg": float(coeffs[1])}
 
-    def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
-        """The smooth Coulomb torque."""
-        return CoulombArmComponent(params["tau_pos"], params["tau_neg"])
+    def arm_friction(self, params: dict[str, float]) -> dict[str, object] | None:
+        """The Coulomb levels of the arm's one friction law."""
+        tau = (max(params["tau_pos"], 0.0), max(params["tau_neg"], 0.0))
+        return {"tau_c": tau} if tau != (0.0, 0.0) else None
 
 
 EFFECT = CoulombArm()

@@ -1,66 +1,26 @@
 """``input_delay``: the command acts ``d = (n + f) Ts`` late (whole and fractional samples).
 
-With a zero-order hold the delayed input over the interval ``[t_k, t_k+1]`` is
-``tau_{k-n-1}`` for the first ``f Ts`` and ``tau_{k-n}`` after, so its interval mean is
-exactly ``(1 - f) tau_{k-n} + f tau_{k-n-1}``: for each whole ``n`` the effect
-``e_arm = (tau_{k-n} - tau_k) + f (tau_{k-n-1} - tau_{k-n})`` is affine in ``f``.
-The whole part ``n`` is searched over 0..8 samples.
+The law is the plant's :class:`furuta_pin.plant.delay.InputDelay`: with a zero-order hold
+the delayed input's mean over the interval ``[t_k, t_k+1]`` is exactly
+``(1 - f) tau_{k-n} + f tau_{k-n-1}`` (:func:`furuta_pin.plant.delay.delayed_mean`), so for each
+whole ``n`` the effect ``e_arm = (tau_{k-n} - tau_k) + f (tau_{k-n-1} - tau_{k-n})`` is affine
+in ``f``: its fixed part and column are that function at ``n`` and ``n + 1`` samples. The
+whole part ``n`` is searched over 0..8 samples. In simulation (closed loop, or the replay
+of a log starting from its first command) the effect is the plant's ``InputDelay``.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext, SimContext
 from furuta_pin.plant.base import PlantComponent
+from furuta_pin.plant.delay import InputDelay as InputDelayComponent
+from furuta_pin.plant.delay import delayed_mean
 
-__all__ = ["EFFECT", "MAX_SAMPLES", "DelayedInputComponent", "InputDelay"]
+__all__ = ["EFFECT", "MAX_SAMPLES", "InputDelay"]
 
 MAX_SAMPLES = 8  # [samples] largest whole delay searched
-
-
-def _shift(x: np.ndarray, n: int) -> np.ndarray:
-    """``x[k - n]`` (the first value repeated before the start)."""
-    out: np.ndarray = x.copy() if n <= 0 else np.concatenate((np.full(n, x[0]), x[:-n]))
-    return out
-
-
-class DelayedInputComponent(PlantComponent):
-    """Replaces the held command by the logged command ``delay`` seconds earlier.
-
-    An implicit component whose state is the time since the window started; the
-    delayed command is looked up in the logged series (ZOH) at each substep.
-
-    Args:
-        tau: the logged command per sample [N m].
-        ts: sample period [s].
-        delay: the delay [s].
-        start: the sample index of the window start.
-    """
-
-    name = "input_delay"
-    n_states = 1
-    implicit = True
-
-    def __init__(self, tau: np.ndarray, ts: float, delay: float, start: int) -> None:
-        self.tau = np.asarray(tau, dtype=float)
-        self.ts = float(ts)
-        self.delay = float(delay)
-        self.start = int(start)
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """``(u_delayed - u, 0)`` [N m]."""
-        t = self.start * self.ts + float(z[0]) - self.delay
-        k = min(max(int(math.floor(t / self.ts + 1e-9)), 0), self.tau.size - 1)
-        return np.array([self.tau[k] - u, 0.0])
-
-    def substep_update(
-        self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
-    ) -> np.ndarray:
-        """Advance the clock."""
-        return z + h
 
 
 class InputDelay(Effect):
@@ -78,8 +38,8 @@ class InputDelay(Effect):
         """Fixed part ``tau_{k-n} - tau_k``, column ``tau_{k-n-1} - tau_{k-n}``, ``f`` in [0, 1]."""
         n = int(settings["n"])
         tau = ctx.prepared.tau
-        a = _shift(tau, n)
-        b = _shift(tau, n + 1)
+        a = delayed_mean(tau, n)
+        b = delayed_mean(tau, n + 1)
         return Design(
             columns=ctx.arm(b - a)[:, :, None],
             offset=ctx.arm(a - tau),
@@ -102,8 +62,12 @@ class InputDelay(Effect):
         return out
 
     def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
-        """The delayed command."""
-        return DelayedInputComponent(sim.tau, sim.ts, params["samples"] * sim.ts, sim.start)
+        """The plant's delay queue, holding the logged commands before the window (none in a closed loop)."""
+        samples = max(params["samples"], 0.0)
+        tau = sim.tau
+        back = range(1, int(samples) + 2)
+        history = [float(tau[max(sim.start - j, 0)]) for j in back] if sim.logged else []
+        return InputDelayComponent(samples, sim.ts, history)
 
 
 EFFECT = InputDelay()

@@ -20,35 +20,30 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, SimContext, stuck_intervals
-from furuta_pin.plant.base import PlantComponent
-from furuta_pin.plant.friction import ArmFriction, LuGreParams
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, stuck_intervals
+from furuta_pin.model.friction import LuGreParams
 
-__all__ = ["EFFECT", "LuGreArm", "bristle"]
+__all__ = ["EFFECT", "LuGreArm", "bristle", "normalised_law"]
+
+
+def normalised_law(delta: float, ratio: float, v_s: float) -> LuGreParams:
+    """The plant's LuGre law with ``tau_c = 1``: ``sigma0 = 1 / delta``, ``tau_s = ratio``, no damping."""
+    return LuGreParams(sigma0=1.0 / delta, sigma1=0.0, sigma2=0.0, tau_c=1.0, tau_s=ratio, v_s=v_s)
 
 
 def bristle(
     v: np.ndarray, ts: float, delta: float, ratio: float, v_s: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The normalised bristle state ``zb`` and ``gt(v)`` at the samples of ``v`` (from ``zb = 0``).
+    """The normalised bristle state ``zb = sigma0 z / tau_c`` and ``gt(v) = g(v) / tau_c`` at the samples of ``v``.
 
-    Each interval uses its mean velocity, held (the update of ``LuGreParams.z_step``).
+    From ``zb = 0``; each interval holds its mean velocity. The update is the plant's own,
+    :meth:`furuta_pin.model.friction.LuGreParams.z_series` of :func:`normalised_law`.
     """
     v = np.asarray(v, dtype=float)
-    gt = 1.0 + (ratio - 1.0) * np.exp(-((v / v_s) ** 2))
+    law = normalised_law(delta, ratio, v_s)
     vm = 0.5 * (v[1:] + v[:-1])
-    gm = 1.0 + (ratio - 1.0) * np.exp(-((vm / v_s) ** 2))
-    x = np.abs(vm) * ts / (delta * gm)
-    e = np.exp(-x)
-    phi = np.where(x < 1e-8, 1.0 - 0.5 * x, -np.expm1(-x) / np.maximum(x, 1e-300))
-    drive = vm * ts / delta * phi
-    z = np.empty_like(v)
-    zk = 0.0
-    z[0] = 0.0
-    for k in range(vm.size):
-        zk = zk * e[k] + drive[k]
-        z[k + 1] = zk
-    return z, gt
+    z = law.z_series(vm, ts) * law.sigma0
+    return z, np.asarray(law.g(v))
 
 
 SIMPLEX_STEP = 0.5  # first step of the refinement on each log-setting (a factor e^0.5 = 1.65)
@@ -98,8 +93,9 @@ class LuGreArm(Effect):
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
         """Columns for ``tau_c`` and ``sigma1``."""
         v = ctx.prepared.v_slow[:, 0]
-        z, gt = bristle(v, ctx.prepared.ts, settings["delta"], settings["ratio"], settings["v_s"])
-        zdot = v - np.abs(v) * z / gt
+        law = normalised_law(settings["delta"], settings["ratio"], settings["v_s"])
+        z, _ = bristle(v, ctx.prepared.ts, settings["delta"], settings["ratio"], settings["v_s"])
+        zdot = np.asarray(law.z_dot(z / law.sigma0, v))  # (2.28) of the normalised law
         m = ctx.prepared.interval_mean
         return Design.linear([ctx.arm(-m(z)), ctx.arm(-m(zdot))], ("tau_c", "sigma1"), lower=[0.0, 0.0])
 
@@ -118,19 +114,19 @@ class LuGreArm(Effect):
         """Where the arm sticks or crawls (see :mod:`.coulomb_arm`)."""
         return stuck_intervals(ctx.prepared)
 
-    def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent | None:
-        """The friction module's :class:`~furuta_pin.plant.friction.ArmFriction` with these parameters."""
+    def arm_friction(self, params: dict[str, float]) -> dict[str, object] | None:
+        """The LuGre fields of the arm's one friction law (:func:`.base.compose_components`)."""
         if params["tau_c"] <= 0.0:
             return None
-        lugre = LuGreParams(
-            sigma0=params["sigma0"],
-            sigma1=params["sigma1"],
-            sigma2=0.0,
-            tau_c=params["tau_c"],
-            tau_s=max(params["tau_s"], params["tau_c"]),
-            v_s=params["v_s"],
-        )
-        return ArmFriction(sim.model, lugre)
+        return {
+            "lugre": {
+                "sigma0": params["sigma0"],
+                "sigma1": params["sigma1"],
+                "tau_c": params["tau_c"],
+                "tau_s": max(params["tau_s"], params["tau_c"]),
+                "v_s": params["v_s"],
+            }
+        }
 
 
 EFFECT = LuGreArm()

@@ -3,9 +3,12 @@
 With ``L di/dt = V - R i - kb w`` (Hernández-Guzmán section 15.7) the torque
 ``km i`` follows ``tau - b_emf w`` (``tau = km V / R`` the static torque the importer
 logs, ``b_emf = km kb / R`` the back-emf damping) through a first-order lag of time
-constant ``te = L / R``. The effect is ``e_arm = lag(tau) - tau - b_emf lag(w)``:
-a fixed part and one linear column for ``b_emf``. For the held ``tau_k`` the lag
-output ``y`` at the samples and its interval mean are exact:
+constant ``te = L / R``. The law is the plant's torque-commanded armature
+(:func:`furuta_pin.plant.drive.armature_lag`, simulated by
+:class:`~furuta_pin.plant.drive.VoltageMotor` as the actuator). The effect is
+``e_arm = lag(tau) - tau - b_emf lag(w)``: a fixed part and one linear column for
+``b_emf``, the interval means of that armature advanced exactly over each held sample
+(:func:`~furuta_pin.plant.drive.armature_interval_means`):
 
     y_{k+1} = tau_k + (y_k - tau_k) a,    mean_k = tau_k + (y_k - tau_k) (te / Ts) (1 - a),
 
@@ -22,54 +25,19 @@ from scipy.optimize import minimize_scalar
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext, SimContext
 from furuta_pin.plant.base import PlantComponent
+from furuta_pin.plant.drive import VoltageMotor, armature_interval_means, armature_lag
 
-__all__ = ["EFFECT", "LagComponent", "MotorElectrical", "lag_interval_mean"]
+__all__ = ["EFFECT", "MotorElectrical", "lag_interval_mean"]
 
 
 def lag_interval_mean(tau: np.ndarray, ts: float, te: float) -> np.ndarray:
-    """Interval means of a first-order lag (time constant ``te``) driven by the held ``tau``, from rest at ``tau[0]``."""
-    a = math.exp(-ts / te)
-    w = (te / ts) * (1.0 - a)
-    y = float(tau[0])
-    out = np.empty_like(tau)
-    for k, u in enumerate(tau):
-        out[k] = u + (y - u) * w
-        y = u + (y - u) * a
-    return out
+    """Interval means of a first-order lag (time constant ``te``) driven by the held ``tau``, from rest at ``tau[0]``.
 
-
-class LagComponent(PlantComponent):
-    """The arm torque lags: ``dy/dt = (u - b_emf w - y) / te``; adds ``y - u``.
-
-    Args:
-        te: time constant [s].
-        y0: initial lag output [N m].
-        b_emf: back-emf damping [N m s/rad].
+    The plant's torque-commanded armature (:func:`furuta_pin.plant.drive.armature_lag`) without
+    back-EMF, by :func:`~furuta_pin.plant.drive.armature_interval_means`.
     """
-
-    name = "motor_electrical"
-    n_states = 1
-    implicit = True
-
-    def __init__(self, te: float, y0: float, b_emf: float = 0.0) -> None:
-        self.te = float(te)
-        self.y0 = float(y0)
-        self.b_emf = float(b_emf)
-
-    def initial_state(self, x0: np.ndarray) -> np.ndarray:
-        """The lag at ``y0``."""
-        return np.array([self.y0])
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """``(y - u, 0)`` [N m]."""
-        return np.array([float(z[0]) - u, 0.0])
-
-    def substep_update(
-        self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
-    ) -> np.ndarray:
-        """Exact lag update over the substep (the rate held at the substep's mean)."""
-        target = u - self.b_emf * 0.5 * (float(x_old[2]) + float(x_new[2]))
-        return np.array([target + (float(z[0]) - target) * math.exp(-h / self.te)])
+    tau = np.asarray(tau, dtype=float)
+    return armature_interval_means(armature_lag(te), tau, np.zeros_like(tau), ts, float(tau[0]))
 
 
 class MotorElectrical(Effect):
@@ -100,9 +68,13 @@ class MotorElectrical(Effect):
         tau = ctx.prepared.tau
         ts = ctx.prepared.ts
         mean = lag_interval_mean(tau, ts, settings["te"])
-        w = lag_interval_mean(ctx.prepared.interval_mean(ctx.prepared.v[:, 0]), ts, settings["te"])
+        w = ctx.prepared.interval_mean(ctx.prepared.v[:, 0])
+        # the back-EMF term of the same armature per unit b_emf: the lagged -w, from rest at -w[0]
+        per_b = armature_interval_means(
+            armature_lag(settings["te"], 1.0), np.zeros_like(w), w, ts, -float(w[0])
+        )
         return Design(
-            columns=ctx.arm(-w)[:, :, None],
+            columns=ctx.arm(per_b)[:, :, None],
             offset=ctx.arm(mean - tau),
             names=("b_emf",),
             lower=np.zeros(1),
@@ -124,8 +96,9 @@ class MotorElectrical(Effect):
         return out
 
     def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
-        """The lag, starting at the window's first command."""
-        return LagComponent(params["te"], float(sim.tau[sim.start]), params["b_emf"])
+        """The plant's torque-commanded armature, its current at the window's first command."""
+        i0 = float(sim.tau[sim.start]) if sim.logged else 0.0
+        return VoltageMotor(armature_lag(params["te"], max(params["b_emf"], 0.0)), i0=i0)
 
 
 EFFECT = MotorElectrical()

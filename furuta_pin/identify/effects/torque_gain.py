@@ -1,5 +1,9 @@
 """``torque_gain``: the actuator scale, ``applied = gain * tau`` (the textbook's empirical 5.8 factor).
 
+The law is the plant's :func:`furuta_pin.plant.drive.applied_torque`; the regression column
+is its derivative in the gain (the law is linear: the commanded torque), and in simulation
+the effect is the plant's :class:`~furuta_pin.plant.drive.TorqueGain`.
+
 A torque gain and a common scale of all inertias give the same motion (the dynamics
 are homogeneous), so while this effect is in the model the fit holds the inertia
 scale at the URDF's (the pendulum's gravity moment ``m1 g l1``): the gain is
@@ -12,25 +16,10 @@ import numpy as np
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext, SimContext
 from furuta_pin.plant.base import PlantComponent
+from furuta_pin.plant.drive import TorqueGain as TorqueGainComponent
+from furuta_pin.plant.drive import applied_torque
 
-__all__ = ["EFFECT", "TorqueGain", "TorqueGainComponent"]
-
-
-class TorqueGainComponent(PlantComponent):
-    """Adds ``(gain - 1) u`` to the commanded torque ``u``.
-
-    Args:
-        gain: actuator scale [-].
-    """
-
-    name = "torque_gain"
-
-    def __init__(self, gain: float) -> None:
-        self.gain = float(gain)
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """``((gain - 1) u, 0)`` [N m]."""
-        return np.array([(self.gain - 1.0) * u, 0.0])
+__all__ = ["EFFECT", "TorqueGain"]
 
 
 class TorqueGain(Effect):
@@ -41,8 +30,9 @@ class TorqueGain(Effect):
     anchors_scale = True
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
-        """One column, the commanded torque."""
-        return Design.linear([ctx.arm(ctx.prepared.tau)], ("gain_minus_1",), lower=[-0.99])
+        """One column, ``d applied_torque / d gain``: the commanded torque."""
+        column = np.asarray(applied_torque(ctx.prepared.tau, 1.0))  # linear in the gain: the slope is tau
+        return Design.linear([ctx.arm(column)], ("gain_minus_1",), lower=[-0.99])
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
         """``{"gain": 1 + coefficient}``."""
@@ -58,7 +48,7 @@ class TorqueGain(Effect):
         return ctx.prepared.tau
 
     def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
-        """The gain on the command."""
+        """The plant's torque gain."""
         return TorqueGainComponent(params["gain"])
 
 

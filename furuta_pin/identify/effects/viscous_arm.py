@@ -1,34 +1,22 @@
-"""``viscous_arm``: viscous friction on the arm, ``e_arm = -b dtheta_arm`` (Acosta (2.30), sigma2 term)."""
+"""``viscous_arm``: viscous friction on the arm, ``e_arm = -b dtheta_arm`` (Acosta (2.30), sigma2 term).
+
+The law is the viscous part ``sigma2 v`` of the plant's
+:class:`furuta_pin.model.friction.CoulombViscous` (or of
+:class:`~furuta_pin.model.friction.LuGreParams` beside :mod:`.lugre_arm`); the regression
+column is that law per unit ``sigma2``, and in simulation ``b`` is the ``sigma2`` of the
+arm's one friction component (:func:`.base.compose_components`).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, SimContext
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext
 from furuta_pin.model.friction import CoulombViscous
-from furuta_pin.plant.base import PlantComponent
 
-__all__ = ["EFFECT", "ViscousArm", "ViscousArmComponent"]
+__all__ = ["EFFECT", "ViscousArm"]
 
-
-class ViscousArmComponent(PlantComponent):
-    """The torque ``(-b dtheta_arm, 0)``, evaluated by the friction law's own code.
-
-    The viscous part (``sigma2``) of :class:`~furuta_pin.model.friction.CoulombViscous`.
-
-    Args:
-        b: coefficient [N m s/rad].
-    """
-
-    name = "viscous_arm"
-
-    def __init__(self, b: float) -> None:
-        self.b = float(b)
-        self.law = CoulombViscous(tau_c=0.0, sigma2=self.b)
-
-    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
-        """The viscous torque [N m]."""
-        return np.array([-float(self.law.torque(float(x[2]))), 0.0])
+_UNIT = CoulombViscous(tau_c=0.0, sigma2=1.0)
 
 
 class ViscousArm(Effect):
@@ -38,17 +26,19 @@ class ViscousArm(Effect):
     summary = "e_arm = -b dtheta_arm"
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
-        """One column, ``-dtheta_arm``."""
-        col = ctx.arm(-ctx.prepared.interval_mean(ctx.prepared.v[:, 0]))
+        """One column, the law's torque per unit ``sigma2``, ``-dtheta_arm``."""
+        v = ctx.prepared.interval_mean(ctx.prepared.v[:, 0])
+        col = ctx.arm(-np.asarray(_UNIT.torque(v)))
         return Design.linear([col], ("b",), lower=[0.0])
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
         """``{"b": ...}`` [N m s/rad]."""
         return {"b": float(coeffs[0])}
 
-    def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
-        """The viscous torque."""
-        return ViscousArmComponent(params["b"])
+    def arm_friction(self, params: dict[str, float]) -> dict[str, object] | None:
+        """The viscous coefficient ``sigma2`` of the arm's one friction law."""
+        b = max(params["b"], 0.0)
+        return {"sigma2": b} if b > 0.0 else None
 
 
 EFFECT = ViscousArm()

@@ -1,4 +1,8 @@
-"""``viscous_pendulum``: the pendulum bearing's viscous torque, ``e_pend = -b dtheta_pend`` (Acosta (2.27))."""
+"""``viscous_pendulum``: the pendulum bearing's viscous torque, ``e_pend = -b dtheta_pend`` (Acosta (2.27)).
+
+The law is the plant's :class:`furuta_pin.plant.friction.PendulumDamping`: the column is its
+torque per unit ``c_p``, and in simulation the effect is that component.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +14,8 @@ from furuta_pin.plant.friction import PendulumDamping
 
 __all__ = ["EFFECT", "ViscousPendulum"]
 
+_UNIT = PendulumDamping(1.0)
+
 
 class ViscousPendulum(Effect):
     """Viscous pendulum damping; parameter ``b`` [N m s/rad] >= 0."""
@@ -20,7 +26,9 @@ class ViscousPendulum(Effect):
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
         """One column, ``(0, -dtheta_pend)``."""
         col = np.zeros((ctx.n, 2))
-        col[:, 1] = -ctx.prepared.interval_mean(ctx.prepared.v[:, 1])
+        col[:, 1] = _UNIT.torque(
+            ctx.prepared.interval_mean(ctx.prepared.v[:, 1])
+        )  # the plant's law per unit b
         return Design.linear([col], ("b",), lower=[0.0])
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
