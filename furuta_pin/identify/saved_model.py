@@ -183,6 +183,11 @@ def project_consistent(bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarra
     out = to_cone(x)
     change = float(np.max(np.abs(bp.G @ out - beta))) / float(np.max(np.abs(beta)))
     if change > BASE_RTOL:
+        # Dykstra crawls when the fibre only touches the cone (a line-mass URDF: semi-definite
+        # pseudo-inertias); solve the same nearest-point problem in the fibre's own coordinates
+        out = _nearest_in_fibre(bp, pi, x, A, need, scale)
+        change = float(np.max(np.abs(bp.G @ out - beta))) / float(np.max(np.abs(beta)))
+    if change > BASE_RTOL:
         raise DataError(
             "the projection of the refitted inertias to physically consistent ones (positive semi-definite "
             f"pseudo-inertia) did not converge: it would change the base parameters by {change:.2g} of the "
@@ -194,6 +199,39 @@ def project_consistent(bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarra
             f"pseudo-inertia); smallest relative eigenvalues {_margins(out, scale).tolist()}"
         )
     return out, True
+
+
+def _nearest_in_fibre(
+    bp: BaseParameters, pi: np.ndarray, start: np.ndarray, A: np.ndarray, need: np.ndarray, scale: np.ndarray
+) -> np.ndarray:
+    """``pi + N y`` nearest ``pi`` (pseudo-inertia Frobenius norm) with both margins at least ``need``.
+
+    ``N`` spans the null space of ``G``, so ``G pi`` is unchanged exactly; SLSQP from the
+    alternating projections' last point, the margins (smallest pseudo-inertia eigenvalues)
+    as inequality constraints. Returns the best point found, consistent or not (the caller checks).
+    """
+    from scipy.linalg import null_space
+    from scipy.optimize import minimize
+
+    N = null_space(bp.G)
+    AN = A @ N
+    norm = float(np.max(np.abs(AN))) or 1.0
+    y0 = np.linalg.lstsq(N, start - pi, rcond=None)[0]
+    target = np.maximum(need, 0.0)
+
+    def margins(y: np.ndarray) -> np.ndarray:
+        return _margins(pi + N @ y, scale) - target
+
+    res = minimize(
+        lambda y: float(np.sum((AN @ y) ** 2)) / norm**2,
+        y0,
+        jac=lambda y: 2.0 * (AN.T @ (AN @ y)) / norm**2,
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": margins}],
+        options={"maxiter": 500, "ftol": 1e-14},
+    )
+    out: np.ndarray = pi + N @ res.x
+    return out
 
 
 def _set_inertial(link: ET.Element, dyn: np.ndarray) -> None:

@@ -27,7 +27,7 @@ class ArmViscous(PlantComponent):
         ValueError: the law has a Coulomb level (that is :class:`~furuta_pin.plant.friction.ArmFriction`).
     """
 
-    name = "arm_viscous"
+    name = "viscous_arm"
 
     def __init__(self, law: CoulombViscous) -> None:
         if not isinstance(law, CoulombViscous) or law.tau_c != (0.0, 0.0):
