@@ -120,18 +120,40 @@ def test_irregular_time(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFi
 def test_short_log_says_what_is_missing(
     tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A 4 s log is refused by the length rule: the message gives the usable held-out seconds and what is missing.
+    """A 4 s log is refused by the length rule: the message gives the usable seconds and what is missing in total.
 
-    800 samples at 5 ms, 30 % held out, 0.5 s filter edges: (799 - 559 - 2 * 100) * 5 ms = 0.2 s usable,
-    against 4 independent samples / (2 joints * 2 * 0.83 * 3 Hz) = 0.402 s needed; 1000 samples (0.5 s) pass.
+    800 samples at 5 ms, 0.5 s filter edges at both ends of both parts: (799 - 4 * 100) * 5 ms = 1.995 s
+    usable, against 2 * 8 base parameters / (2 joints * 2 * 0.83 * 3 Hz) = 1.606 s of training plus
+    4 / 9.96 = 0.402 s held out, whatever the hold-out fraction.
     """
     header, rows = _table(good_csv)
     bad = _write(tmp_path / "short.csv", header, rows[:800])
     line = _error_line(capsys, [str(bad)])
-    need = 4 / (2 * 2 * 0.83 * 3.0)
-    assert "short.csv" in line and "held-out part has 0.2 s" in line
-    assert f"needs {need:.3g} s there ({need - 0.2:.3g} s missing" in line
-    assert main([str(_write(tmp_path / "ok.csv", header, rows[:1000])), "--no-sim"]) == 0
+    per_second = 2 * 2 * 0.83 * 3.0
+    need = 2 * 8 / per_second + 4 / per_second
+    assert "short.csv" in line and "1.99 s of usable data" in line
+    assert f"({need - 1.995:.3g} s missing at a 3 Hz filter, whatever the hold-out fraction)" in line
+
+
+def test_short_log_moves_the_split_when_that_suffices(
+    tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A log whose 30 % hold-out is too short, but whose usable time covers both parts, is split where both fit.
+
+    900 samples at 5 ms: at 30 %, (899 - 629 - 200) * 5 ms = 0.35 s held out < 0.402 s; the usable
+    (899 - 400) * 5 ms = 2.495 s covers 1.606 + 0.402 s, so the split moves and both parts meet the rule.
+    """
+    from furuta_pin.identify.regression import RegressionConfig
+    from furuta_pin.identify.segments import single_split
+
+    cfg = RegressionConfig()
+    adapted, split = single_split("x", cfg, 0.005, 899, 8)
+    per_second = 2 * 2 * 0.83 * 3.0
+    assert (split - 200) * 0.005 >= 16 / per_second - 0.0025
+    assert (899 - split - 200) * 0.005 >= 4 / per_second - 0.0025
+    assert adapted.holdout > cfg.holdout
+    header, rows = _table(good_csv)
+    assert main([str(_write(tmp_path / "ok.csv", header, rows[:900])), "--no-sim"]) == 0
 
 
 def test_pooled_logs_never_filter_across_a_boundary(tmp_path: Path, good_csv: Path) -> None:

@@ -25,13 +25,18 @@ The length rule (:func:`check_length`) asks only what the estimation needs:
   of noise-equivalent bandwidth ``B = 0.83 f_c`` has ``2 B T`` independent samples per
   joint in ``T`` seconds (the count of the selection's F-test).
 
-When it refuses, the message says how many seconds of usable data are missing.
+One continuous segment is split at the configured hold-out fraction when both parts then
+meet the rule; when they do not but the segment's usable time covers both needs together,
+the split moves to meet them (:func:`single_split`, logged); otherwise no fraction can, and
+the refusal says how many seconds are missing in total. When it refuses, the message says
+how many seconds of usable data are missing.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +59,7 @@ __all__ = [
     "prepare_segments",
     "read_logs",
     "runs",
+    "single_split",
 ]
 
 logger = logging.getLogger(__name__)
@@ -255,6 +261,55 @@ def check_length(
             )
 
 
+def single_split(
+    source: str, config: RegressionConfig, ts: float, intervals: int, nb: int
+) -> tuple[RegressionConfig, int]:
+    """The hold-out split of one continuous segment of ``intervals`` intervals: ``(config, split offset)``.
+
+    The configured fraction when both parts then meet the length rule. Otherwise, when the
+    segment's usable time (its intervals less the filter's edges at both ends of both
+    parts) covers what the two parts need together, the split moves so that the held-out
+    part gets what it needs plus its share of the slack (the fraction reported in the log
+    and the returned config); else the refusal names the seconds missing in total, which no
+    fraction can supply.
+
+    Raises:
+        DataError: the segment is too short for the two parts together.
+    """
+    e = int(round(config.edge_seconds() / ts))
+    split = int(round(intervals * (1.0 - config.holdout)))
+    need_tr, need_ho = _needed_seconds(config, nb)
+    train_s, hold_s = (split - 2 * e) * ts, (intervals - split - 2 * e) * ts
+    if train_s >= need_tr - 0.5 * ts and hold_s >= need_ho - 0.5 * ts:
+        return config, split
+    usable = (intervals - 4 * e) * ts
+    if usable < need_tr + need_ho - 0.5 * ts:
+        raise DataError(
+            f"{source}: {max(usable, 0.0):.3g} s of usable data after the filter's {config.edge_seconds():.3g} s "
+            f"edges at both ends of the training and the held-out part; {nb} base parameters need "
+            f"{need_tr:.3g} s of training and the significance test {need_ho:.3g} s held out "
+            f"({need_tr + need_ho - max(usable, 0.0):.3g} s missing at a {config.cutoff:g} Hz filter, whatever "
+            "the hold-out fraction): record longer, or pool more segments (several logs or a 'segment' column)"
+        )
+    hold_usable = need_ho + config.holdout * (usable - need_tr - need_ho)
+    hold_intervals = int(math.ceil(hold_usable / ts - 1e-9)) + 2 * e
+    fraction = min(max(hold_intervals / intervals, 0.05), 0.6)
+    adapted = replace(config, holdout=fraction)
+    split = int(round(intervals * (1.0 - fraction)))
+    logger.info(
+        "%s: hold-out fraction %.3g instead of %.3g, so that the training part (%.3g s usable, %.3g s needed) "
+        "and the held-out part (%.3g s, %.3g s needed) both meet the length rule",
+        source,
+        fraction,
+        config.holdout,
+        (split - 2 * e) * ts,
+        need_tr,
+        (intervals - split - 2 * e) * ts,
+        need_ho,
+    )
+    return adapted, split
+
+
 def prepare_segments(
     log: MeasuredLog, regressor: MomentumRegressor, config: RegressionConfig, nb: int
 ) -> Prepared:
@@ -290,7 +345,7 @@ def prepare_segments(
         )
     if log.segment is None:
         n = log.n - 1
-        split = int(round(n * (1.0 - config.holdout)))
+        config, split = single_split(log.source, config, ts, n, nb)
         check_length(log.source, config, ts, (split - 2 * e) * ts, (n - split - 2 * e) * ts, nb)
         return prepare(log, regressor, config)
     q = np.empty((log.n, 2))
@@ -308,7 +363,8 @@ def prepare_segments(
     usable = np.array([(b - a - 2 * e) * ts for a, b in pieces])
     if len(pieces) == 1:
         (a, b), hold = pieces[0], 0
-        split = a + int(round((b - a) * (1.0 - config.holdout)))
+        config, offset = single_split(log.source, config, ts, b - a, nb)
+        split = a + offset
         train_s, hold_s = (split - a - 2 * e) * ts, (b - split - 2 * e) * ts
     else:
         total, acc, hold = float(np.sum(usable)), 0.0, 0
