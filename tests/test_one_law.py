@@ -165,3 +165,56 @@ def test_whole_sample_delay_is_the_simulators_latency_queue() -> None:
     queued = Simulator(Plant(model, []), _Chirp(), SimConfig(**cfg, delay=2)).run(x0)
     component = Simulator(Plant(model, [InputDelay(2, 0.005)]), _Chirp(), SimConfig(**cfg)).run(x0)
     assert np.allclose(queued.x, component.x, rtol=0, atol=1e-12)
+
+
+def test_sim_model_runs_the_delay_and_the_armature(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``sim --model`` composes a saved input delay and armature lag into the closed loop instead of leaving them out.
+
+    With them the run has an actuator (the armature's current is reported), the delay is a
+    plant component, the pendulum stays up and the run differs from the one without.
+    """
+    import json
+
+    from furuta_pin.description.urdf import write_urdf
+    from furuta_pin.identify.saved_model import EFFECTS_FILE, FORMAT, MODEL_FILE
+    from furuta_pin.sim.__main__ import main as sim_main
+
+    rig = get_rig("hernandez_guzman")
+    runs = {}
+    for label, effects in (
+        ("bare", []),
+        (
+            "full",
+            [
+                {
+                    "name": "input_delay",
+                    "params": {"samples": 1.5},
+                    "coefficients": [0.5],
+                    "settings": {"n": 1.0},
+                },
+                {
+                    "name": "motor_electrical",
+                    "params": {"te": 0.002, "b_emf": 2e-4},
+                    "coefficients": [2e-4],
+                    "settings": {"te": 0.002},
+                },
+            ],
+        ),
+    ):
+        folder = tmp_path / label
+        folder.mkdir()
+        (folder / MODEL_FILE).write_text(write_urdf(rig), encoding="utf-8")
+        doc = {"format": FORMAT, "version": 1, "ts": 0.005, "pendulum_zero": "upright", "effects": effects}
+        (folder / EFFECTS_FILE).write_text(json.dumps(doc), encoding="utf-8")
+        argv = ["--model", str(folder), "--controller", "lqr", "--x0", "0,0.05,0,0", "--duration", "1"]
+        assert sim_main([*argv, "--out", str(tmp_path / f"{label}_out"), "--json"]) == 0
+        runs[label] = json.loads(capsys.readouterr().out)
+    assert runs["bare"]["balanced"]
+    assert runs["full"]["friction"] == ["input_delay"] and "max_abs_current" in runs["full"]
+    assert "max_abs_current" not in runs["bare"]
+    assert (
+        abs(runs["full"]["final_state"][1]) < 0.01
+    )  # still upright, the loop slowed by 9.5 ms of lag and delay
+    assert runs["full"]["final_state"] != runs["bare"]["final_state"]
