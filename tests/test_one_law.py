@@ -32,16 +32,16 @@ from furuta_pin.sim.simulator import Plant, SimConfig, Simulator
 
 ROOT = Path(__file__).resolve().parents[1] / "furuta_pin"
 PARAMS = {
-    "viscous_arm": {"b": 3e-4},
-    "coulomb_arm": {"tau_pos": 0.004, "tau_neg": 0.006},
-    "lugre_arm": {"sigma0": 40.0, "sigma1": 0.01, "tau_c": 0.004, "tau_s": 0.006, "v_s": 0.1},
-    "viscous_pendulum": {"b": 2e-5},
-    "torque_gain": {"gain": 1.2},
-    "input_delay": {"samples": 1.5},
-    "arm_spring": {"k": 0.01, "theta_rest": 0.3},
-    "pendulum_offset": {"offset": 0.02},
-    "base_tilt": {"tilt_x": 0.02, "tilt_y": -0.01},
     "motor_electrical": {"te": 0.0125, "b_emf": 5.6e-4},
+    "lugre_arm": {"sigma0": 40.0, "sigma1": 0.01, "tau_c": 0.004, "tau_s": 0.006, "v_s": 0.1},
+    "coulomb_arm": {"tau_pos": 0.004, "tau_neg": 0.006},
+    "viscous_arm": {"b": 3e-4},
+    "base_tilt": {"tilt_x": 0.01, "tilt_y": 0.02},
+    "arm_spring": {"k": 0.002, "theta_rest": -0.1},
+    "torque_gain": {"gain": 0.8},
+    "input_delay": {"samples": 2.25},
+    "viscous_pendulum": {"b": 1e-5},
+    "pendulum_offset": {"offset": -0.01},
 }
 
 
