@@ -220,7 +220,8 @@ def _nearest_in_fibre(
     target = np.maximum(need, 0.0)
 
     def margins(y: np.ndarray) -> np.ndarray:
-        return _margins(pi + N @ y, scale) - target
+        gap: np.ndarray = _margins(pi + N @ y, scale) - target
+        return gap
 
     res = minimize(
         lambda y: float(np.sum((AN @ y) ** 2)) / norm**2,

@@ -121,7 +121,7 @@ class InputDelay(PlantComponent):
         self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float
     ) -> np.ndarray:
         """Advance the clock; at the end of a sample push its command onto the queue."""
-        out = z.copy()
+        out: np.ndarray = np.array(z, dtype=float)
         t_in = float(z[0]) + h
         out[1] = h
         if t_in >= self.ts * (1.0 - _TIME_TOL):
