@@ -14,8 +14,8 @@ delay are not both in one log, nor the back-EMF and the viscous arm: at a 5 ms s
 12.5 ms lag is a delay of 2.5 samples to first order, and the lagged back-EMF ``-b lag(w)``
 is the viscous column ``-b w`` to first order, so in one log those pairs trade off against
 each other (their standard errors are then larger than the truth; the test would show
-nothing). The true rig differs from the URDF the fit is given by the standard +-10 % errors. LuGre replaces Coulomb on the arm in a model, so it has its own case in
-tests/test_friction_identify.py.
+nothing). The true rig differs from the URDF the fit is given by the standard +-10 % errors.
+LuGre replaces Coulomb on the arm in a model, so it has its own log.
 """
 
 from __future__ import annotations
@@ -174,3 +174,27 @@ def test_armature_comes_back() -> None:
     f = (at_truth.rss_train - final.rss_train) / (final.rss_train / dof)
     assert final.rss_train <= at_truth.rss_train
     assert f <= stats.f.ppf(0.95, 1, dof), (final.params[i], f, dof)
+
+
+LUGRE = {
+    "lugre_arm": {"sigma0": 40.0, "sigma1": 0.002, "tau_c": 0.004, "tau_s": 0.010, "v_s": 0.3},
+    "viscous_arm": {"b": 3e-4},
+    "viscous_pendulum": {"b": 2e-5},
+    "arm_spring": {"k": 0.01, "theta_rest": 0.3},
+}
+
+
+def test_lugre_level_comes_back() -> None:
+    """A LuGre arm (with viscous friction, pendulum damping and a spring) gives back its Coulomb level.
+
+    ``tau_c`` and the four other effects' parameters within their Bonferroni intervals. The
+    presliding parameters are not asked: the true presliding displacement ``tau_c / sigma0 =
+    1e-4 rad`` is below the encoder's count (1.5e-3 rad), so ``sigma0`` and ``sigma1`` are not
+    identifiable from this log (docs/identification_loop.md gives the numbers).
+    """
+    _, _, _, final, se = _identify(LUGRE, 8.0, seed=2)
+    truth = {n: dict(p) for n, p in LUGRE.items()}
+    truth["lugre_arm"] = {"tau_c": LUGRE["lugre_arm"]["tau_c"]}
+    assert _check_back(truth, final, se) == 5
+    i = [a.effect.name for a in final.active].index("lugre_arm")
+    assert se[i]["tau_c"] < 0.1 * truth["lugre_arm"]["tau_c"]
