@@ -11,8 +11,11 @@ velocity...), a :class:`Design`: the interval means of its torque per unit of ea
 
 so that the joint fit stays a linear least-squares problem; the nonlinear settings
 are searched over :meth:`Effect.candidates` and refined by :meth:`Effect.refine`.
-For the open-loop simulations it provides a
-:class:`furuta_pin.sim.simulator.PlantComponent`.
+For the simulations it names the plant component it becomes (:meth:`Effect.component`,
+or :meth:`Effect.arm_friction` for the arm's one friction law), and its columns are that
+component's law evaluated per unit coefficient: one law, one implementation, in
+:mod:`furuta_pin.plant` (docs/identification_loop.md). :func:`compose_components` is the
+one composition used by the replays, the synthetic logs and ``sim --model``.
 
 Adding an effect is one file in this package that defines a subclass of
 :class:`Effect` and an instance ``EFFECT``; :mod:`furuta_pin.identify.effects`

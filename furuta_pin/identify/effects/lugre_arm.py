@@ -1,4 +1,4 @@
-"""``lugre_arm``: LuGre friction on the arm (Acosta (2.28)-(2.30)), reusing :mod:`furuta_pin.plant.friction`.
+"""``lugre_arm``: LuGre friction on the arm (Acosta (2.28)-(2.30)), the plant's LuGre law.
 
 The model (viscous ``sigma2`` is the separate :mod:`.viscous_arm`)::
 
@@ -7,9 +7,13 @@ The model (viscous ``sigma2`` is the separate :mod:`.viscous_arm`)::
 With the presliding displacement ``delta = tau_c / sigma0`` and ``zb = sigma0 z / tau_c``,
 ``dzb/dt = (v - |v| zb / gt(v)) / delta`` (``gt = g / tau_c``) and
 ``e_arm = -(tau_c zb + sigma1 (v - |v| zb / gt))``: for fixed ``(delta, r, v_s)`` the
-torque is linear in ``(tau_c, sigma1)``. ``zb`` is integrated along the measured
-velocity with the exact exponential update of
-:meth:`furuta_pin.plant.friction.LuGreParams.z_step`. The nonlinear settings are
+torque is linear in ``(tau_c, sigma1)``. The law is the plant's: ``zb`` is the bristle
+state of :class:`furuta_pin.model.friction.LuGreParams` with ``tau_c = 1`` (:func:`normalised_law`),
+integrated along the measured velocity by its own exact update
+(:meth:`~furuta_pin.model.friction.LuGreParams.z_series`, ``z_step`` in turn) and
+differentiated by its (2.28) (``z_dot``). In simulation the parameters are the
+``LuGreParams`` of the arm's one :class:`~furuta_pin.plant.friction.ArmFriction`, with
+:mod:`.viscous_arm`'s ``sigma2`` (:func:`.base.compose_components`). The nonlinear settings are
 searched on a grid and refined by Nelder-Mead on their logarithms.
 """
 
