@@ -26,7 +26,7 @@ from furuta_pin.identify.effects.motor_electrical import lag_interval_mean
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.model.friction import CoulombViscous, LuGreParams, sliding_sign
 from furuta_pin.plant.delay import InputDelay, delayed_mean
-from furuta_pin.plant.drive import VoltageMotor, armature_lag
+from furuta_pin.plant.drive import TorqueArmature
 from furuta_pin.plant.friction import ArmFriction
 from furuta_pin.sim.simulator import Plant, SimConfig, Simulator
 
@@ -140,7 +140,7 @@ def test_armature_means_are_the_regression_lag() -> None:
     rng = np.random.default_rng(2)
     u = np.concatenate(([0.3], rng.normal(0.0, 1.0, 80)))
     te, ts = 0.0125, 0.005
-    comp = VoltageMotor(armature_lag(te), i0=float(u[0]))
+    comp = TorqueArmature(te, tau0=float(u[0]))
     assert np.allclose(_sample_means(comp, u, 4, ts), lag_interval_mean(u, ts, te), rtol=0, atol=1e-12)
     a = math.exp(-ts / te)  # the closed form of the column before the law moved to the plant
     y, ref = u[0], np.empty_like(u)
@@ -172,8 +172,7 @@ def test_sim_model_runs_the_delay_and_the_armature(
 ) -> None:
     """``sim --model`` composes a saved input delay and armature lag into the closed loop instead of leaving them out.
 
-    With them the run has an actuator (the armature's current is reported), the delay is a
-    plant component, the pendulum stays up and the run differs from the one without.
+    With them the run composes the plant's delay queue and torque-commanded armature, the pendulum stays up and the run differs from the one without.
     """
     import json
 
@@ -212,8 +211,7 @@ def test_sim_model_runs_the_delay_and_the_armature(
         assert sim_main([*argv, "--out", str(tmp_path / f"{label}_out"), "--json"]) == 0
         runs[label] = json.loads(capsys.readouterr().out)
     assert runs["bare"]["balanced"]
-    assert runs["full"]["friction"] == ["input_delay"] and "max_abs_current" in runs["full"]
-    assert "max_abs_current" not in runs["bare"]
+    assert runs["full"]["friction"] == ["input_delay", "torque_armature"]
     assert (
         abs(runs["full"]["final_state"][1]) < 0.01
     )  # still upright, the loop slowed by 9.5 ms of lag and delay

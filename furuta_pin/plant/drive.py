@@ -17,7 +17,9 @@ QUBE-Servo 2) at low frequency.
 A torque-commanded armature (:func:`armature_lag`) is the same law with ``km = R = 1``:
 ``te dtau/dt = u - tau - b_emf w`` with ``te = L / R`` and ``b_emf = km kb / R``, the command
 ``u`` the static torque ``km V / R`` [N m]. It is the identification's ``motor_electrical``
-effect, whose regression columns are this law's interval means (:func:`armature_interval_means`).
+effect, whose regression columns are this law's interval means (:func:`armature_interval_means`);
+:class:`TorqueArmature` simulates it. Both it and :class:`VoltageMotor` are the one
+:class:`Armature` implementation.
 
 :class:`TorqueGain` scales the command: the arm receives ``gain * u`` (the textbook's
 empirical 5.8 factor); composed beside an actuator it adds ``(gain - 1) u``, the
@@ -35,7 +37,15 @@ from furuta_pin.plant.base import PlantComponent
 from furuta_pin.plant.motor import DCMotorParams
 from furuta_pin.validate import require_number
 
-__all__ = ["TorqueGain", "VoltageMotor", "applied_torque", "armature_interval_means", "armature_lag"]
+__all__ = [
+    "Armature",
+    "TorqueArmature",
+    "TorqueGain",
+    "VoltageMotor",
+    "applied_torque",
+    "armature_interval_means",
+    "armature_lag",
+]
 
 
 def armature_lag(te: float, b_emf: float = 0.0) -> DCMotorParams:
@@ -87,35 +97,29 @@ class TorqueGain(PlantComponent):
         return np.array([float(applied_torque(u, self.gain)) - u, 0.0])
 
 
-class VoltageMotor(PlantComponent):
-    """The voltage-driven armature as an implicit actuator; state ``(i, i_mean, d i_mean / dV, V_pred)``.
+class Armature(PlantComponent):
+    """The armature as an implicit actuator; state ``(i, i_mean, d i_mean / dV, V_pred)``.
 
     The torque over a substep is ``km (i_mean + d i_mean/dV (V - V_pred))``: the mean current
     predicted for the next substep, corrected at once for a command that differs from the
     one it assumed (the mean current is affine in the voltage).
 
     Args:
-        motor: a declared :class:`~furuta_pin.model.declared.Motor` (``kb = km``) or the armature
-            parameters :class:`~furuta_pin.plant.motor.DCMotorParams` (e.g. :func:`armature_lag`).
+        motor: the armature parameters.
         i0: the current at the start of a run [A].
 
     Attributes:
         peak_current: the largest ``|i|`` since the start of the run [A].
     """
 
-    name = "voltage_motor"
+    name = "armature"
     n_states = 4
     is_actuator = True
     implicit = True
 
-    def __init__(self, motor: Motor | DCMotorParams, i0: float = 0.0) -> None:
-        if isinstance(motor, DCMotorParams):
-            self.motor: Motor | DCMotorParams = motor
-            self._dc = motor
-        else:
-            self.motor = motor
-            self._dc = DCMotorParams(km=motor.km, kb=motor.km, r=motor.r, l=motor.l)
-        self.i0 = require_number("VoltageMotor field 'i0'", i0, bound="any", error=ValueError)
+    def __init__(self, motor: DCMotorParams, i0: float = 0.0) -> None:
+        self._dc = motor
+        self.i0 = require_number(f"{type(self).__name__} field 'i0'", i0, bound="any", error=ValueError)
         self.peak_current = abs(self.i0)
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
@@ -139,3 +143,39 @@ class VoltageMotor(PlantComponent):
         x = dc.r * h / dc.l
         slope = (1.0 + math.expm1(-x) / x) / dc.r if x > 1e-8 else 0.5 * h / dc.l
         return np.array([i1, dc.mean_current(i1, float(u), float(x_new[2]), h), slope, float(u)])
+
+
+class VoltageMotor(Armature):
+    """A declared motor's armature driven by the voltage command (``kb = km``; see the module docstring).
+
+    Args:
+        motor: the declared :class:`~furuta_pin.model.declared.Motor`.
+        i0: the current at the start of a run [A].
+    """
+
+    name = "voltage_motor"
+
+    def __init__(self, motor: Motor, i0: float = 0.0) -> None:
+        self.motor = motor
+        super().__init__(DCMotorParams(km=motor.km, kb=motor.km, r=motor.r, l=motor.l), i0)
+
+
+class TorqueArmature(Armature):
+    """The torque-commanded armature :func:`armature_lag`: ``te dtau/dt = u - tau - b_emf w`` [N m].
+
+    The command is the static torque [N m]; the "current" is the torque.
+
+    Args:
+        te: electrical time constant ``L / R`` [s], ``> 0``.
+        b_emf: back-EMF damping ``km kb / R`` [N m s/rad], ``>= 0``.
+        tau0: the torque at the start of a run [N m].
+    """
+
+    name = "torque_armature"
+
+    def __init__(self, te: float, b_emf: float = 0.0, tau0: float = 0.0) -> None:
+        self.te = require_number("TorqueArmature field 'te'", te, bound="positive", error=ValueError)
+        self.b_emf = require_number(
+            "TorqueArmature field 'b_emf'", b_emf, bound="non_negative", error=ValueError
+        )
+        super().__init__(armature_lag(self.te, self.b_emf), tau0)

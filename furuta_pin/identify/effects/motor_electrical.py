@@ -5,7 +5,7 @@ With ``L di/dt = V - R i - kb w`` (Hernández-Guzmán section 15.7) the torque
 logs, ``b_emf = km kb / R`` the back-emf damping) through a first-order lag of time
 constant ``te = L / R``. The law is the plant's torque-commanded armature
 (:func:`furuta_pin.plant.drive.armature_lag`, simulated by
-:class:`~furuta_pin.plant.drive.VoltageMotor` as the actuator). The effect is
+:class:`~furuta_pin.plant.drive.TorqueArmature` as the actuator). The effect is
 ``e_arm = lag(tau) - tau - b_emf lag(w)``: a fixed part and one linear column for
 ``b_emf``, the interval means of that armature advanced exactly over each held sample
 (:func:`~furuta_pin.plant.drive.armature_interval_means`):
@@ -25,7 +25,7 @@ from scipy.optimize import minimize_scalar
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext, SimContext
 from furuta_pin.plant.base import PlantComponent
-from furuta_pin.plant.drive import VoltageMotor, armature_interval_means, armature_lag
+from furuta_pin.plant.drive import TorqueArmature, armature_interval_means, armature_lag
 
 __all__ = ["EFFECT", "MotorElectrical", "lag_interval_mean"]
 
@@ -98,7 +98,7 @@ class MotorElectrical(Effect):
     def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
         """The plant's torque-commanded armature, its current at the window's first command."""
         i0 = float(sim.tau[sim.start]) if sim.logged else 0.0
-        return VoltageMotor(armature_lag(params["te"], max(params["b_emf"], 0.0)), i0=i0)
+        return TorqueArmature(params["te"], max(params["b_emf"], 0.0), tau0=i0)
 
 
 EFFECT = MotorElectrical()
