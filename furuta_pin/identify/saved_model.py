@@ -45,6 +45,7 @@ from furuta_pin.errors import DataError
 from furuta_pin.identify.base_params import BaseParameters, standard_from_base
 from furuta_pin.identify.candidate import CandidateEffect
 from furuta_pin.identify.effects import Effect, SimContext, registry
+from furuta_pin.identify.effects.base import compose_components
 from furuta_pin.identify.fit import Active
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.plant.base import PlantComponent
@@ -182,6 +183,11 @@ def project_consistent(bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarra
     out = to_cone(x)
     change = float(np.max(np.abs(bp.G @ out - beta))) / float(np.max(np.abs(beta)))
     if change > BASE_RTOL:
+        # Dykstra crawls when the fibre only touches the cone (a line-mass URDF: semi-definite
+        # pseudo-inertias); solve the same nearest-point problem in the fibre's own coordinates
+        out = _nearest_in_fibre(bp, pi, x, A, need, scale)
+        change = float(np.max(np.abs(bp.G @ out - beta))) / float(np.max(np.abs(beta)))
+    if change > BASE_RTOL:
         raise DataError(
             "the projection of the refitted inertias to physically consistent ones (positive semi-definite "
             f"pseudo-inertia) did not converge: it would change the base parameters by {change:.2g} of the "
@@ -193,6 +199,40 @@ def project_consistent(bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarra
             f"pseudo-inertia); smallest relative eigenvalues {_margins(out, scale).tolist()}"
         )
     return out, True
+
+
+def _nearest_in_fibre(
+    bp: BaseParameters, pi: np.ndarray, start: np.ndarray, A: np.ndarray, need: np.ndarray, scale: np.ndarray
+) -> np.ndarray:
+    """``pi + N y`` nearest ``pi`` (pseudo-inertia Frobenius norm) with both margins at least ``need``.
+
+    ``N`` spans the null space of ``G``, so ``G pi`` is unchanged exactly; SLSQP from the
+    alternating projections' last point, the margins (smallest pseudo-inertia eigenvalues)
+    as inequality constraints. Returns the best point found, consistent or not (the caller checks).
+    """
+    from scipy.linalg import null_space
+    from scipy.optimize import minimize
+
+    N = null_space(bp.G)
+    AN = A @ N
+    norm = float(np.max(np.abs(AN))) or 1.0
+    y0 = np.linalg.lstsq(N, start - pi, rcond=None)[0]
+    target = np.maximum(need, 0.0)
+
+    def margins(y: np.ndarray) -> np.ndarray:
+        gap: np.ndarray = _margins(pi + N @ y, scale) - target
+        return gap
+
+    res = minimize(
+        lambda y: float(np.sum((AN @ y) ** 2)) / norm**2,
+        y0,
+        jac=lambda y: 2.0 * (AN.T @ (AN @ y)) / norm**2,
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": margins}],
+        options={"maxiter": 500, "ftol": 1e-14},
+    )
+    out: np.ndarray = pi + N @ res.x
+    return out
 
 
 def _set_inertial(link: ET.Element, dyn: np.ndarray) -> None:
@@ -295,23 +335,25 @@ class SavedModel:
         return self.model
 
     def components(self, model: FurutaModel, ts: float) -> tuple[list[PlantComponent], list[str]]:
-        """The plant components of a closed-loop run, and the effects that are not one.
+        """The plant components of a closed-loop run, and the effects left out (with why).
 
-        An effect whose component needs the logged command (the fractional input delay,
-        the motor's first command) is listed instead: a closed loop has no logged command.
+        The effects compose as in the identification's replays
+        (:func:`~furuta_pin.identify.effects.base.compose_components`): the input delay is
+        the plant's delay queue starting empty, the armature lag the plant's
+        torque-commanded armature as the actuator. When the model itself declares a motor
+        (a voltage drive), the declared armature runs and ``motor_electrical`` is left out.
         """
-        comps: list[PlantComponent] = []
+        from furuta_pin.model.declared import declared
+
         skipped: list[str] = []
+        chosen = []
         for e in self.effects:
-            if e.effect.name in ("input_delay", "motor_electrical"):
-                skipped.append(e.effect.name)
+            if e.effect.name == "motor_electrical" and declared(model).motor is not None:
+                skipped.append("motor_electrical (the model declares its motor, whose armature runs instead)")
                 continue
-            c = e.effect.component(e.params, SimContext(model=model, tau=np.zeros(1), ts=ts, start=0))
-            if c is not None:
-                comps.append(c)
-            elif e.effect.measurement_offset(e.params).any() or e.effect.gravity_tilt(e.params) is not None:
-                continue
-        return comps, skipped
+            chosen.append((e.effect, e.params))
+        sim = SimContext(model=model, tau=np.zeros(1), ts=ts, start=0, logged=False)
+        return compose_components(chosen, sim), skipped
 
 
 def _check_target(folder: Path, inputs: list[Path]) -> None:
