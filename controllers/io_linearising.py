@@ -30,11 +30,48 @@ import math
 import numpy as np
 
 from furuta_pin.controllers.base import Controller
-from furuta_pin.controllers.pfl import pendulum_affine
+from furuta_pin.controllers.kernel import Kernel, njit
+from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms, pinocchio_terms
+from furuta_pin.controllers.pfl import affine_terms, arm_torque, pendulum_affine
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 
-__all__ = ["IOLinearising"]
+__all__ = ["IOLinearising", "io_law", "io_torque"]
+
+
+@njit
+def io_torque(
+    k1: float,
+    k2: float,
+    ky: float,
+    min_decoupling: float,
+    p: float,
+    va: float,
+    vp: float,
+    m11: float,
+    m12: float,
+    m22: float,
+    h1: float,
+    h2: float,
+) -> float:
+    """The arm torque [N m] that gives ``dy/dt = -ky y`` for the output (3.3) (module docstring)."""
+    alpha, beta = affine_terms(m12, m22, h2)
+    c, s = math.cos(p), math.sin(p)
+    dec = 1.0 + k1 * c * beta
+    if abs(dec) < min_decoupling:
+        dec = math.copysign(min_decoupling, dec)
+    drift = k1 * c * alpha - k1 * s * vp * vp + k2 * c * vp
+    y = va + k1 * c * vp + k2 * s
+    a = (-ky * y - drift) / dec
+    return arm_torque(m11, m12, h1, alpha, beta, a)
+
+
+@njit
+def io_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float) -> float:
+    """(3.3) as a kernel: the model block (:mod:`.lumped`), then ``(k1, k2, ky, min_decoupling)``."""
+    m11, m12, m22, h1, h2 = model_terms(prm, a, p, va, vp)[:5]
+    g = prm[N_MODEL:]
+    return io_torque(g[0], g[1], g[2], g[3], p, va, vp, m11, m12, m22, h1, h2)
 
 
 class IOLinearising(Controller):
@@ -88,15 +125,31 @@ class IOLinearising(Controller):
         q1, dq1, dq2 = float(x[1]), float(x[3]), float(x[2])
         return dq2 + self.k1 * math.cos(q1) * dq1 + self.k2 * math.sin(q1)
 
+    def kernel(self) -> Kernel | None:
+        """(3.3) as a compiled kernel (:func:`io_law`); ``None`` when the closed form is not exact."""
+        block = model_block(self.model)
+        if block is None:
+            return None
+        gains = (self.k1, self.k2, self.ky, self.min_decoupling)
+        return Kernel(io_law, np.append(block, gains), (self.name, self.name), name=self.name)
+
     def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque [N m]."""
+        """Arm torque [N m]: :func:`io_torque` on Pinocchio's ``M`` and ``h``."""
         x = np.asarray(x, dtype=float)
-        q1, dq1 = float(x[1]), float(x[3])
-        alpha, beta, M, h = pendulum_affine(self.model, x)
-        c, s = math.cos(q1), math.sin(q1)
-        dec = 1.0 + self.k1 * c * beta
-        if abs(dec) < self.min_decoupling:
-            dec = math.copysign(self.min_decoupling, dec)
-        drift = self.k1 * c * alpha - self.k1 * s * dq1 * dq1 + self.k2 * c * dq1
-        a = (-self.ky * self.output(x) - drift) / dec
-        return float(M[0, 0] * a + M[0, 1] * (alpha + beta * a) + h[0])
+        m11, m12, m22, h1, h2 = pinocchio_terms(self.model, x)[:5]
+        return float(
+            io_torque(
+                self.k1,
+                self.k2,
+                self.ky,
+                self.min_decoupling,
+                float(x[1]),
+                float(x[2]),
+                float(x[3]),
+                m11,
+                m12,
+                m22,
+                h1,
+                h2,
+            )
+        )

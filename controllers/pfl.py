@@ -16,9 +16,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from furuta_pin.controllers.kernel import njit
 from furuta_pin.model.dynamics import FurutaModel
 
-__all__ = ["pendulum_affine", "torque_for_arm_acceleration"]
+__all__ = ["affine_terms", "arm_torque", "pendulum_affine", "torque_for_arm_acceleration"]
+
+
+@njit
+def affine_terms(m12: float, m22: float, h2: float) -> tuple[float, float]:
+    """``(alpha, beta)`` of ``ddtheta_pend = alpha + beta a``: ``alpha = -h_2 / M_22``, ``beta = -M_21 / M_22``."""
+    return -h2 / m22, -m12 / m22
+
+
+@njit
+def arm_torque(m11: float, m12: float, h1: float, alpha: float, beta: float, a: float) -> float:
+    """The arm row: ``tau = M_11 a + M_12 (alpha + beta a) + h_1`` [N m] for the arm acceleration ``a``."""
+    return m11 * a + m12 * (alpha + beta * a) + h1
 
 
 def pendulum_affine(model: FurutaModel, x: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
@@ -26,10 +39,11 @@ def pendulum_affine(model: FurutaModel, x: np.ndarray) -> tuple[float, float, np
     q, v = x[:2], x[2:]
     M = model.mass_matrix(q)
     h = model.nonlinear_effects(q, v)
-    return float(-h[1] / M[1, 1]), float(-M[1, 0] / M[1, 1]), M, h
+    alpha, beta = affine_terms(float(M[1, 0]), float(M[1, 1]), float(h[1]))
+    return float(alpha), float(beta), M, h
 
 
 def torque_for_arm_acceleration(model: FurutaModel, x: np.ndarray, a: float) -> float:
     """The arm torque [N m] that gives the arm acceleration ``a`` [rad/s^2] at state ``x``."""
     alpha, beta, M, h = pendulum_affine(model, np.asarray(x, dtype=float))
-    return float(M[0, 0] * a + M[0, 1] * (alpha + beta * a) + h[0])
+    return float(arm_torque(float(M[0, 0]), float(M[0, 1]), float(h[0]), alpha, beta, a))

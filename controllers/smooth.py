@@ -37,13 +37,50 @@ from typing import Literal
 import numpy as np
 
 from furuta_pin.controllers.base import Controller
-from furuta_pin.controllers.pfl import pendulum_affine, torque_for_arm_acceleration
+from furuta_pin.controllers.kernel import Kernel, njit
+from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms, pinocchio_terms
+from furuta_pin.controllers.pfl import affine_terms, arm_torque, pendulum_affine
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 
-__all__ = ["SmoothController"]
+__all__ = ["SmoothController", "smooth_law", "smooth_torque"]
 
 InputKind = Literal["acceleration", "torque"]
+
+
+@njit
+def smooth_torque(
+    k1: float,
+    k2: float,
+    k3: float,
+    torque_input: float,
+    p: float,
+    va: float,
+    vp: float,
+    m11: float,
+    m12: float,
+    m22: float,
+    h1: float,
+    h2: float,
+) -> float:
+    """``u = k1 sin 2q1 + k2 cos q1 dq1 + k3 dq2`` as the arm torque [N m] (module docstring).
+
+    With ``torque_input`` nonzero ``u`` is the torque; otherwise it is the arm acceleration of
+    (2.18) and the torque follows by collocated partial linearisation (:mod:`.pfl`).
+    """
+    u = k1 * math.sin(2.0 * p) + k2 * math.cos(p) * vp + k3 * va
+    if torque_input != 0.0:
+        return u
+    alpha, beta = affine_terms(m12, m22, h2)
+    return arm_torque(m11, m12, h1, alpha, beta, u)
+
+
+@njit
+def smooth_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float) -> float:
+    """The smooth law as a kernel: the model block (:mod:`.lumped`), then ``(k1, k2, k3, torque_input)``."""
+    m11, m12, m22, h1, h2 = model_terms(prm, a, p, va, vp)[:5]
+    g = prm[N_MODEL:]
+    return smooth_torque(g[0], g[1], g[2], g[3], p, va, vp, m11, m12, m22, h1, h2)
 
 
 class SmoothController(Controller):
@@ -95,13 +132,35 @@ class SmoothController(Controller):
         q1, dq1, dq2 = float(x[1]), float(x[3]), float(x[2])
         return self.k1 * math.sin(2.0 * q1) + self.k2 * math.cos(q1) * dq1 + self.k3 * dq2
 
+    def kernel(self) -> Kernel | None:
+        """The law as a compiled kernel (:func:`smooth_law`); ``None`` when the closed form is not exact."""
+        block = model_block(self.model)
+        if block is None:
+            return None
+        gains = (self.k1, self.k2, self.k3, 1.0 if self.input == "torque" else 0.0)
+        return Kernel(smooth_law, np.append(block, gains), (self.name, self.name), name=self.name)
+
     def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque [N m]."""
+        """Arm torque [N m]: :func:`smooth_torque` on Pinocchio's ``M`` and ``h``."""
         x = np.asarray(x, dtype=float)
-        u = self.command(x)
-        if self.input == "torque":
-            return u
-        return torque_for_arm_acceleration(self.model, x, u)
+        m11, m12, m22, h1, h2 = pinocchio_terms(self.model, x)[:5]
+        torque = 1.0 if self.input == "torque" else 0.0
+        return float(
+            smooth_torque(
+                self.k1,
+                self.k2,
+                self.k3,
+                torque,
+                float(x[1]),
+                float(x[2]),
+                float(x[3]),
+                m11,
+                m12,
+                m22,
+                h1,
+                h2,
+            )
+        )
 
 
 def _upright_affine(model: FurutaModel) -> tuple[float, float]:

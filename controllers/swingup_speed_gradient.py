@@ -31,11 +31,33 @@ import math
 import numpy as np
 
 from furuta_pin.controllers.base import Controller
+from furuta_pin.controllers.kernel import Kernel, njit
+from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms, pinocchio_terms
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.validate import require_number
 
-__all__ = ["SpeedGradientSwingUp"]
+__all__ = ["SpeedGradientSwingUp", "speed_gradient_law", "speed_gradient_torque"]
+
+
+@njit
+def speed_gradient_torque(
+    k: float, gamma1: float, gamma2: float, u_max: float, e_target: float, E: float, p2: float, va: float
+) -> float:
+    """The law (3.1): ``-sat_{u_max}(k (gamma1^2 (E - E_0) dtheta_arm + gamma2^2 p2))`` [N m]."""
+    s = gamma1 * gamma1 * (E - e_target) * va + gamma2 * gamma2 * p2
+    u = -k * s
+    return max(-u_max, min(u_max, u))
+
+
+@njit
+def speed_gradient_law(
+    prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float
+) -> float:
+    """(3.1) as a kernel: the model block (:mod:`.lumped`), then ``(k, gamma1, gamma2, u_max, E_0)``."""
+    E, p2 = model_terms(prm, a, p, va, vp)[5:7]
+    g = prm[N_MODEL:]
+    return speed_gradient_torque(g[0], g[1], g[2], g[3], g[4], E, p2, va)
 
 
 class SpeedGradientSwingUp(Controller):
@@ -105,12 +127,20 @@ class SpeedGradientSwingUp(Controller):
         p2 = self.model.arm_momentum(q, v)
         return 0.5 * (self.gamma1 * (E - self.e_target)) ** 2 + 0.5 * (self.gamma2 * p2) ** 2
 
+    def kernel(self) -> Kernel | None:
+        """(3.1) as a compiled kernel (:func:`speed_gradient_law`); ``None`` when the closed form is not exact."""
+        block = model_block(self.model)
+        if block is None:
+            return None
+        gains = (self.k, self.gamma1, self.gamma2, self.u_max, self.e_target)
+        return Kernel(speed_gradient_law, np.append(block, gains), (self.name, self.name), name=self.name)
+
     def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque [N m]."""
+        """Arm torque [N m]: (3.1) on Pinocchio's energy and arm momentum."""
         x = np.asarray(x, dtype=float)
-        q, v = x[:2], x[2:]
-        E = self.model.energy(q, v)
-        p2 = self.model.arm_momentum(q, v)
-        s = self.gamma1**2 * (E - self.e_target) * float(x[2]) + self.gamma2**2 * p2
-        u = -self.k * s
-        return max(-self.u_max, min(self.u_max, u))
+        E, p2 = pinocchio_terms(self.model, x)[5:7]
+        return float(
+            speed_gradient_torque(
+                self.k, self.gamma1, self.gamma2, self.u_max, self.e_target, E, p2, float(x[2])
+            )
+        )

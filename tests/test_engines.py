@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from furuta_pin import load_model
+from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.kernel import kernel_of
 from furuta_pin.controllers.registry import REGISTRY, make_controller
 from furuta_pin.errors import ControllerError, SimulationError
@@ -25,15 +26,34 @@ from furuta_pin.sim.compiled import BLOCK, FastDynamics, rollout
 from furuta_pin.sim.simulator import Plant, SimConfig, Simulator
 
 #: The registry entries that must have a kernel (a regression that loses one fails here).
-COMPILED = {"textbook_window", "textbook", "textbook_fig15_8", "textbook_experiment", "lqr", "table_15_3a"}
+COMPILED = {
+    "textbook_window",
+    "textbook",
+    "textbook_fig15_8",
+    "textbook_experiment",
+    "lqr",
+    "table_15_3a",
+    "speed_gradient",
+    "smooth",
+    "io_linearising",
+}
 RIGS = ("hernandez_guzman", "acosta")
 
 
 def _x0(name: str) -> np.ndarray:
     """Starts that exercise each law: from near hanging for swing-ups, near upright for stabilisers."""
-    if name in ("lqr", "table_15_3a"):
+    if name in ("lqr", "table_15_3a", "io_linearising"):
         return np.array([[0.2, 0.15, 0.0, -0.3], [0.0, 2 * math.pi - 0.1, 0.5, 0.0]])
     return np.array([[0.0, math.pi - 0.1, 0.0, 0.0], [0.3, math.pi + 0.4, 0.0, 1.0]])
+
+
+class _PythonLaw(Controller):
+    """A law written in Python only (no kernel): zero torque."""
+
+    name = "python_law"
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        return 0.0
 
 
 def test_the_expected_registry_controllers_have_kernels():
@@ -114,7 +134,7 @@ def test_fallbacks_are_per_run_and_say_why(caplog):
         (Simulator(Plant(model, [PendulumDamping()]), lqr, cfg), "pinocchio", "no compiled kernel"),
         (Simulator(model, lqr, cfg, SensorConfig(counts_per_rev=(1024, 1024))), "step", "sensors"),
         (Simulator(model, lqr, replace(cfg, delay=1)), "step", "delay"),
-        (Simulator(model, make_controller("smooth", model), cfg), "step", "has no compiled kernel"),
+        (Simulator(model, _PythonLaw(), cfg), "step", "has no compiled kernel"),
         (Simulator(model, lqr, replace(cfg, integrator="adaptive")), "pinocchio", "adaptive"),
         (Simulator(model, lqr, cfg), "compiled", None),
     ]

@@ -66,6 +66,13 @@ from typing import Literal, TypeVar, cast
 import numpy as np
 
 from furuta_pin.controllers.kernel import MEM_MODE, MEM_T_CATCH, Kernel, has_numba, kernel_of
+from furuta_pin.controllers.lumped import (
+    EXACT_TOL,
+    POT_INDEX,
+    LumpedCoefficients,
+    fit_lumped,
+    mass_and_gravity,
+)
 from furuta_pin.errors import ControllerError, SimulationError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.validate import require_number
@@ -93,9 +100,6 @@ logger = logging.getLogger(__name__)
 Backend = Literal["auto", "numba", "numpy", "pinocchio"]
 OnError = Literal["raise", "report"]
 
-EXACT_TOL = 1e-11
-"""Largest relative error of the identified closed form against Pinocchio for it to be used."""
-
 BLOCK = 64
 """States per block of the batched loop (the structure-of-arrays width)."""
 
@@ -116,84 +120,7 @@ if has_numba():
 
 
 # ------------------------------------------------------------------ coefficients
-@dataclass(frozen=True)
-class LumpedCoefficients:
-    """The lumped dynamic coefficients of a two-joint Furuta model (see the module docstring).
-
-    Attributes:
-        m11: ``(a0, a1, a2, a3, a4)`` of ``M11 = a0 + a1 cos p + a2 sin p + a3 cos 2p + a4 sin 2p`` [kg m^2].
-        m12: ``(b0, b1, b2)`` of ``M12 = b0 + b1 cos p + b2 sin p`` [kg m^2].
-        m22: ``M22`` [kg m^2].
-        pot: the 8 coefficients of ``V(a, p) = sum_ij v_ij f_i(a) h_j(p)`` with
-            ``f = (1, cos a, sin a)``, ``h = (1, cos p, sin p)``, in the order
-            ``(0,1), (0,2), (1,0), (1,1), (1,2), (2,0), (2,1), (2,2)`` [J] (constant dropped).
-        level: the arm-angle terms of ``V`` are zero (the base is level).
-    """
-
-    m11: tuple[float, float, float, float, float]  # [kg m^2]
-    m12: tuple[float, float, float]  # [kg m^2]
-    m22: float  # [kg m^2]
-    pot: tuple[float, float, float, float, float, float, float, float]  # [J]
-    level: bool
-
-    def as_array(self) -> np.ndarray:
-        """All coefficients in one vector ``(m11, m12, m22, pot)``, length 17 (the kernels' layout)."""
-        return np.array((*self.m11, *self.m12, self.m22, *self.pot), dtype=float)
-
-
-_POT_INDEX = ((0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2))
-
-
-def _trig_basis(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(1, cos, sin)`` and its derivative, each (N, 3)."""
-    c, s = np.cos(theta), np.sin(theta)
-    one, zero = np.ones_like(theta), np.zeros_like(theta)
-    return np.stack((one, c, s), axis=1), np.stack((zero, -s, c), axis=1)
-
-
-def _pin_terms(model: FurutaModel, a: float, p: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pinocchio's ``M(q)`` (CRBA) and ``g(q)`` through the model's API."""
-    q = np.array((a, p))
-    return np.array(model.mass_matrix(q)), np.array(model.gravity(q))
-
-
-def _fit(model: FurutaModel) -> LumpedCoefficients:
-    """Least-squares fit of the lumped coefficients on a grid of Pinocchio evaluations."""
-    n = 16
-    grid = TWO_PI * np.arange(n) / n
-    arm = np.linspace(-2.9, 3.1, n)  # any arm angles: M must not depend on them (checked later)
-    Ms = np.array([_pin_terms(model, float(a), float(p))[0] for a, p in zip(arm, grid)])
-    c1, s1, c2, s2 = np.cos(grid), np.sin(grid), np.cos(2 * grid), np.sin(2 * grid)
-    B11 = np.column_stack((np.ones(n), c1, s1, c2, s2))
-    B12 = np.column_stack((np.ones(n), c1, s1))
-    m11 = np.linalg.lstsq(B11, Ms[:, 0, 0], rcond=None)[0]
-    m12 = np.linalg.lstsq(B12, Ms[:, 0, 1], rcond=None)[0]
-    m22 = float(np.mean(Ms[:, 1, 1]))
-    # Gravity: g = dV/dq on a 6 x 6 grid of (a, p).
-    mesh_a, mesh_p = np.meshgrid(TWO_PI * np.arange(6) / 6 + 0.1, TWO_PI * np.arange(6) / 6 + 0.2)
-    ga, gp = mesh_a.ravel(), mesh_p.ravel()
-    G = np.array([_pin_terms(model, float(a), float(p))[1] for a, p in zip(ga, gp)])
-    fa, dfa = _trig_basis(ga)
-    hp, dhp = _trig_basis(gp)
-    rows_a = np.column_stack([dfa[:, i] * hp[:, j] for i, j in _POT_INDEX])
-    rows_p = np.column_stack([fa[:, i] * dhp[:, j] for i, j in _POT_INDEX])
-    pot = np.linalg.lstsq(np.vstack((rows_a, rows_p)), np.concatenate((G[:, 0], G[:, 1])), rcond=None)[0]
-    scale_m = float(np.abs(Ms).max())
-    scale_g = float(np.abs(pot).max()) or 1.0
-
-    def clean(values: np.ndarray, scale: float) -> np.ndarray:
-        # Terms that are zero up to rounding are set to zero (their removal is checked below).
-        return np.where(np.abs(values) <= 1e-14 * scale, 0.0, values)
-
-    m11, m12, pot = clean(m11, scale_m), clean(m12, scale_m), clean(pot, scale_g)
-    level = bool(np.all(pot[2:] == 0.0))
-    return LumpedCoefficients(
-        m11=tuple(float(v) for v in m11),  # type: ignore[arg-type]  # lstsq gives 5 coefficients
-        m12=tuple(float(v) for v in m12),  # type: ignore[arg-type]  # lstsq gives 3 coefficients
-        m22=m22,
-        pot=tuple(float(v) for v in pot),  # type: ignore[arg-type]  # lstsq gives 8 coefficients
-        level=level,
-    )
+_fit = fit_lumped  # the one fit (:mod:`furuta_pin.controllers.lumped`), looked up here at each use
 
 
 def identify(model: FurutaModel) -> LumpedCoefficients:
@@ -558,7 +485,7 @@ class FastDynamics:
         acc = np.column_stack(_np_acc(self._c, self._level, X, tau))
         worst = 0.0
         for i in range(n):
-            M, g = _pin_terms(self.model, X[i, 0], X[i, 1])
+            M, g = mass_and_gravity(self.model, X[i, 0], X[i, 1])
             Mf = np.array([[m11[i], m12[i]], [m12[i], m22]])
             worst = max(worst, float(np.abs(Mf - M).max() / np.abs(M).max()))
             gscale = max(float(np.abs(g).max()), abs(self._c[9]) + abs(self._c[10]))
@@ -644,7 +571,7 @@ class FastDynamics:
         v = self._c[9:]
         fa = (np.ones_like(a), np.cos(a), np.sin(a))
         hp = (np.ones_like(p), np.cos(p), np.sin(p))
-        pot: np.ndarray = sum(v[k] * fa[i] * hp[j] for k, (i, j) in enumerate(_POT_INDEX))
+        pot: np.ndarray = sum(v[k] * fa[i] * hp[j] for k, (i, j) in enumerate(POT_INDEX))
         return pot
 
     def __repr__(self) -> str:
