@@ -4,7 +4,7 @@ A controller that can be compiled states its law once, as a pure function
 
     law(prm, mem, t, theta_arm, theta_pend, dtheta_arm, dtheta_pend) -> u
 
-decorated with :func:`njit` (numba when installed, else the plain Python function),
+decorated with :func:`njit` (:mod:`furuta_pin.jit`: numba when installed, else the plain Python function),
 with ``prm`` a float vector of its parameters and ``mem`` a float vector of its
 memory (the supervisor's mode, upright target and catch time). The controller's
 ``__call__`` calls that function on one measured state; the batched rollouts of
@@ -27,12 +27,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from types import ModuleType
-from typing import Any, TypeVar, cast
 
 import numpy as np
 
 from furuta_pin.errors import ControllerError
+from furuta_pin.jit import has_numba, njit
 
 __all__ = [
     "MEM_ARM_TARGET",
@@ -51,31 +50,6 @@ __all__ = [
 
 MEM_MODE, MEM_TARGET, MEM_T_CATCH, MEM_ARM_TARGET = 0, 1, 2, 3
 N_MEM = 4
-
-_nb: ModuleType | None
-try:  # numba is a core dependency; without it the kernels run as plain Python (same arithmetic).
-    import numba as _nb
-
-    _HAS_NUMBA = True
-except ImportError:  # pragma: no cover - depends on the environment
-    _nb = None
-    _HAS_NUMBA = False
-
-
-def has_numba() -> bool:
-    """Whether the kernels are compiled (numba installed)."""
-    return _HAS_NUMBA
-
-
-_F = TypeVar("_F", bound=Callable[..., Any])
-
-
-def njit(fn: _F) -> _F:
-    """Compile a kernel with numba (``cache=True``, no fast-math), or return it unchanged without numba."""
-    if not _HAS_NUMBA or _nb is None:  # pragma: no cover - depends on the environment
-        return fn
-    return cast(_F, _nb.njit(cache=True)(fn))  # the compiled dispatcher has the function's signature
-
 
 def initial_memory() -> np.ndarray:
     """A fresh memory vector: swing-up mode, target 0, no catch yet."""

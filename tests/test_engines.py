@@ -20,6 +20,7 @@ from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.kernel import kernel_of
 from furuta_pin.controllers.registry import REGISTRY, make_controller
 from furuta_pin.errors import ControllerError, SimulationError
+from furuta_pin.plant.base import PlantComponent
 from furuta_pin.plant.friction import PendulumDamping
 from furuta_pin.plant.sensors import SensorConfig
 from furuta_pin.sim.compiled import BLOCK, FastDynamics, rollout
@@ -45,6 +46,15 @@ def _x0(name: str) -> np.ndarray:
     if name in ("lqr", "table_15_3a", "io_linearising"):
         return np.array([[0.2, 0.15, 0.0, -0.3], [0.0, 2 * math.pi - 0.1, 0.5, 0.0]])
     return np.array([[0.0, math.pi - 0.1, 0.0, 0.0], [0.3, math.pi + 0.4, 0.0, 1.0]])
+
+
+class _NoKernel(PlantComponent):
+    """A component written in Python only: a linear arm damper."""
+
+    name = "no_kernel"
+
+    def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
+        return np.array([-1e-4 * x[2], 0.0])
 
 
 class _PythonLaw(Controller):
@@ -125,13 +135,14 @@ def test_compiled_run_equals_the_pinocchio_reference(name):
 
 
 def test_fallbacks_are_per_run_and_say_why(caplog):
-    """A component without a kernel runs on Pinocchio; sensors, delay or a controller without a kernel per sample."""
+    """A component without a kernel runs on Pinocchio (named); kernels, sensors, delay run per sample, compiled."""
     model = load_model("hernandez_guzman")
     cfg = SimConfig(ts=0.01, duration=0.2, substep=1e-3)
     lqr = make_controller("lqr", model)
     x0 = [0.0, 0.1, 0.0, 0.0]
     cases = [
-        (Simulator(Plant(model, [PendulumDamping()]), lqr, cfg), "pinocchio", "no compiled kernel"),
+        (Simulator(Plant(model, [_NoKernel()]), lqr, cfg), "pinocchio", "'no_kernel' has no compiled kernel"),
+        (Simulator(Plant(model, [PendulumDamping()]), lqr, cfg), "step", "run per sample"),
         (Simulator(model, lqr, cfg, SensorConfig(counts_per_rev=(1024, 1024))), "step", "sensors"),
         (Simulator(model, lqr, replace(cfg, delay=1)), "step", "delay"),
         (Simulator(model, _PythonLaw(), cfg), "step", "has no compiled kernel"),
@@ -184,3 +195,106 @@ def test_sim_cli_engine_option_and_summary_key(tmp_path, capsys):
     assert np.abs(finals["pinocchio"] - finals["compiled"]).max() <= 1e-10
     assert main(["--engine", "gpu", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("error:")
+
+
+#: Each preset's default run (its encoders, saturation, friction, drive) and how long the two engines
+#: are compared: acosta's default loop (1 ms encoders, backward differences and the LuGre observer's
+#: compensation) amplifies the engines' rounding difference (1e-14 at 0.07 s, 1e-10 at 1.12 s, 0.1 at 1.5 s
+#: measured), so its window is 1.0 s; with exact angles or without the observer it stays below 1e-13.
+PRESET_WINDOWS = {"hernandez_guzman": 1.5, "acosta": 1.0, "kasahara": 1.5, "qube_servo2": 1.5}
+
+
+@pytest.mark.parametrize("rig", sorted(PRESET_WINDOWS))
+def test_preset_default_run_runs_compiled_and_equals_pinocchio(rig):
+    """The default run of each preset takes the compiled step (no Pinocchio) and equals the Pinocchio engine to 1e-10."""
+    from furuta_pin.sim.scenario import Scenario, run_scenario
+
+    runs = {e: run_scenario(Scenario(rig=rig, duration=PRESET_WINDOWS[rig], engine=e)) for e in ENGINES}
+    fast, ref = runs["compiled"], runs["pinocchio"]
+    assert fast.log.meta["engine"] == "step" and ref.log.meta["engine"] == "pinocchio"
+    assert np.abs(fast.log.x - ref.log.x).max() <= 1e-10
+    assert np.abs(fast.log.tau - ref.log.tau).max() <= 1e-10
+    assert np.abs(fast.log.x_meas - ref.log.x_meas).max() <= 1e-10  # the same encoder counts
+    assert fast.log.mode.tolist() == ref.log.mode.tolist()
+    peaks = [[getattr(c, "peak_current", 0.0) for c in r.components] for r in (fast, ref)]
+    np.testing.assert_allclose(peaks[0], peaks[1], rtol=1e-10, atol=0.0)  # the voltage motor's peak current
+    assert np.abs(fast.log.x[-1] - fast.log.x[0]).max() > 1e-2  # the loop moved the state
+
+
+ENGINES = ("compiled", "pinocchio")
+
+
+def _friction_laws():
+    from furuta_pin.model.friction import CoulombViscous, StribeckStatic, acosta_table2_lugre
+
+    return [
+        acosta_table2_lugre(),
+        CoulombViscous(tau_c=(0.03, 0.02), sigma2=(1e-3, 2e-3)),
+        StribeckStatic(tau_c=(0.02, 0.03), tau_s=(0.04, 0.05), v_s=(0.1, 0.2), sigma2=(1e-3, 0.0)),
+    ]
+
+
+def test_friction_kernels_equal_the_model_laws_bit_for_bit():
+    """The compiled friction steps give exactly (==) the floats of model.friction's laws, at random states and thresholds."""
+    from furuta_pin.model.friction import LuGreParams, static_implicit_step
+    from furuta_pin.plant import friction as pf
+
+    rng = np.random.default_rng(7)
+    h = 2.0**-10
+    for law in _friction_laws():
+        prm = pf.friction_params(law, 0, True)
+        cases = [
+            tuple(rng.normal(0.0, s) for s in (1e-3, 0.5, 0.5)) + (rng.uniform(1.0, 500.0),)
+            for _ in range(300)
+        ]
+        cases += [(0.0, 0.0, 0.0, 2.0), (0.0, 0.3, 0.0, 2.0), (1e-4, -0.2, 0.0, 3.0)]  # v_free = 0 exactly
+        for z0, v0, v_free, w in cases:
+            if isinstance(law, LuGreParams):
+                F, _ = law.implicit_step(z0, v0, v_free, w, h)
+                assert pf._lugre_step(prm, z0, v0, v_free, w, h)[0] == F
+                assert pf.friction_z_step(prm, z0, v0, h) == law.z_step(z0, v0, h)
+            else:
+                assert pf._static_step(prm, v0, v_free, w, h) == static_implicit_step(law, v0, v_free, w, h)
+        if not isinstance(law, LuGreParams):
+            # exactly at the stick/slip threshold |v_free| = h w level (all exact in binary): sticks in both
+            w = 2.0
+            level = law.level(0.0)
+            at = h * w * level
+            for v_free in (at, -h * w * law.level(-0.0), np.nextafter(at, 1.0)):
+                assert pf._static_step(prm, 0.0, v_free, w, h) == static_implicit_step(law, 0.0, v_free, w, h)
+            assert pf._static_step(prm, 0.0, at, w, h)[1] == 0.0  # stick
+            assert pf._static_step(prm, 0.0, np.nextafter(at, 1.0), w, h)[1] > 0.0  # slip
+
+
+class _Constant(Controller):
+    """A constant arm torque (Python only)."""
+
+    name = "constant"
+
+    def __init__(self, u: float) -> None:
+        self.u = u
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        return self.u
+
+
+@pytest.mark.parametrize("ratio", [0.995, 1.005])
+def test_set_valued_friction_sticks_or_slips_alike_in_both_engines(ratio):
+    """Just below the Coulomb level the arm stays stuck in both engines, just above it slides in both, equal to 1e-10."""
+    from furuta_pin.model.friction import CoulombViscous
+    from furuta_pin.plant.friction import ArmFriction
+
+    model = load_model("hernandez_guzman")
+    tau_c = 0.02
+    cfg = SimConfig(ts=0.01, duration=1.0, substep=1e-3)
+    logs = {}
+    for engine in ENGINES:
+        plant = Plant(model, [ArmFriction(model, CoulombViscous(tau_c, 1e-4)), PendulumDamping()])
+        logs[engine] = Simulator(plant, _Constant(ratio * tau_c), replace(cfg, engine=engine)).run(
+            [0, math.pi, 0, 0]
+        )
+    a, b = logs["compiled"], logs["pinocchio"]
+    assert a.meta["engine"] == "step"
+    assert np.abs(a.x - b.x).max() <= 1e-10
+    moved = np.abs(a.x[:, 2]).max()
+    assert (moved <= 1e-12) if ratio < 1 else (moved > 1e-2)

@@ -23,6 +23,7 @@ FOLDERS = {"furuta_pin": "furuta_pin", "controllers": "furuta_pin.controllers", 
 LAYERS: dict[str, int] = {
     "furuta_pin.errors": 0,
     "furuta_pin.validate": 0,
+    "furuta_pin.jit": 0,
     "furuta_pin._checkout": 0,
     "furuta_pin.files": 0,
     "furuta_pin.table": 0,

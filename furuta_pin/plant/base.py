@@ -8,9 +8,45 @@ so that parameter modules (friction laws, motors) can be imported by
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
 import numpy as np
 
-__all__ = ["PlantComponent"]
+__all__ = [
+    "COMPONENT_DAMPING",
+    "COMPONENT_FRICTION",
+    "COMPONENT_VOLTAGE_MOTOR",
+    "ComponentKernel",
+    "PlantComponent",
+]
+
+#: Kernel codes of the components the compiled simulator runs (:class:`ComponentKernel`):
+#: :class:`~furuta_pin.plant.friction.PendulumDamping`, :class:`~furuta_pin.plant.friction.JointFriction`,
+#: :class:`~furuta_pin.plant.drive.VoltageMotor`.
+COMPONENT_DAMPING, COMPONENT_FRICTION, COMPONENT_VOLTAGE_MOTOR = 1, 2, 3
+
+
+@dataclass(frozen=True)
+class ComponentKernel:
+    """A plant component as the compiled simulator runs it (returned by a component's ``kernel()``).
+
+    A component without a ``kernel()`` method (or whose ``kernel()`` returns ``None``) makes the
+    run fall back to Pinocchio, and the run names it.
+
+    Attributes:
+        code: which kernel (``COMPONENT_*`` above).
+        params: its parameter vector (float64).
+        restore: called after a compiled sample with the largest ``|state[0]|`` over its substeps
+            (the voltage motor's peak current), or ``None``.
+    """
+
+    code: int
+    params: np.ndarray
+    restore: Callable[[float], None] | None = field(default=None, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "params", np.ascontiguousarray(self.params, dtype=float).reshape(-1))
 
 
 class PlantComponent:

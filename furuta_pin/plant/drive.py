@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from furuta_pin.model.declared import Motor
-from furuta_pin.plant.base import PlantComponent
+from furuta_pin.plant.base import COMPONENT_VOLTAGE_MOTOR, ComponentKernel, PlantComponent
 from furuta_pin.plant.motor import DCMotorParams
 
 __all__ = ["VoltageMotor"]
@@ -52,6 +52,16 @@ class VoltageMotor(PlantComponent):
     def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
         """The motor torque ``(km i_mean, 0)`` over the substep [N m]."""
         return np.array([self.motor.km * float(z[1]), 0.0])
+
+    def kernel(self) -> ComponentKernel:
+        """The compiled form: parameters ``(km, kb, R, L, current limit)``; the peak current comes back."""
+        dc = self._dc
+        return ComponentKernel(
+            COMPONENT_VOLTAGE_MOTOR, np.array([dc.km, dc.kb, dc.r, dc.l, dc.current_limit]), self._absorb_peak
+        )
+
+    def _absorb_peak(self, peak: float) -> None:
+        self.peak_current = max(self.peak_current, peak)
 
     def substep_update(
         self, x_old: np.ndarray, x_new: np.ndarray, z: np.ndarray, u: float, h: float

@@ -17,10 +17,12 @@ compose them into :class:`furuta_pin.sim.simulator.Plant`:
 from __future__ import annotations
 
 import logging
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from furuta_pin.jit import njit
 from furuta_pin.model.friction import (
     ACOSTA_CP,
     ACOSTA_K,
@@ -30,10 +32,8 @@ from furuta_pin.model.friction import (
     StribeckStatic,
     acosta_table2_inertia,
     acosta_table2_lugre,
-    phi,
-    static_implicit_step,
 )
-from furuta_pin.plant.base import PlantComponent
+from furuta_pin.plant.base import COMPONENT_DAMPING, COMPONENT_FRICTION, ComponentKernel, PlantComponent
 from furuta_pin.validate import require_number
 
 if TYPE_CHECKING:
@@ -53,9 +53,145 @@ __all__ = [
     "StribeckStatic",
     "acosta_table2_inertia",
     "acosta_table2_lugre",
+    "friction_applied",
+    "friction_params",
+    "friction_predict",
+    "friction_z_step",
+    "joint_inverse_inertia",
 ]
 
 logger = logging.getLogger(__name__)
+
+# ------------------------------------------------------------------ kernels
+# The parameter vector of a joint friction kernel (:func:`friction_params`).
+_F_JOINT, _F_LUGRE, _F_TORQUE, _F_S0, _F_S1 = 0, 1, 2, 3, 4
+_F_S2, _F_TC, _F_TS, _F_VS = 5, 7, 9, 11  # (+, -) pairs
+N_FRICTION_PARAMS = 13
+
+
+def friction_params(
+    friction: LuGreParams | CoulombViscous | StribeckStatic, joint: int, command_is_torque: bool
+) -> np.ndarray:
+    """The flat parameter vector of a friction law on ``joint`` (the kernels' layout).
+
+    A :class:`CoulombViscous` map is the static Stribeck map with ``tau_s = tau_c`` (its level
+    ``tau_c + 0 * exp(...)`` is ``tau_c`` exactly) and ``v_s = 1``.
+    """
+    prm = np.zeros(N_FRICTION_PARAMS)
+    prm[_F_JOINT], prm[_F_TORQUE] = float(joint), 1.0 if command_is_torque else 0.0
+    fr = friction
+    if isinstance(fr, LuGreParams):
+        prm[_F_LUGRE], prm[_F_S0], prm[_F_S1] = 1.0, fr.sigma0, fr.sigma1
+        pairs = (fr.sigma2, fr.tau_c, fr.tau_s, fr.v_s)
+    elif isinstance(fr, StribeckStatic):
+        pairs = (fr.sigma2, fr.tau_c, fr.tau_s, fr.v_s)
+    else:
+        pairs = (fr.sigma2, fr.tau_c, fr.tau_c, (1.0, 1.0))
+    for k, pair in zip((_F_S2, _F_TC, _F_TS, _F_VS), pairs):
+        prm[k], prm[k + 1] = pair  # type: ignore[misc]  # a Pair after __post_init__
+    return prm
+
+
+@njit
+def _side(prm: np.ndarray, k: int, v: float) -> float:
+    """The (+) entry of the pair at ``k`` for ``v >= 0``, else the (-) one."""
+    return prm[k] if v >= 0.0 else prm[k + 1]
+
+
+@njit
+def _level(prm: np.ndarray, v: float) -> float:
+    """The Stribeck curve (2.29) ``tc + (ts - tc) exp(-(v / vs)^2)`` for the direction of ``v`` [N m]."""
+    tc, ts, vs = _side(prm, _F_TC, v), _side(prm, _F_TS, v), _side(prm, _F_VS, v)
+    return tc + (ts - tc) * math.exp(-((v / vs) ** 2))
+
+
+@njit
+def _phi(x: float) -> float:
+    """``(1 - exp(-x)) / x``, 1 at 0 (as :func:`furuta_pin.model.friction.phi`)."""
+    if x < 1e-8:
+        return 1.0 - 0.5 * x
+    return -math.expm1(-x) / x
+
+
+@njit
+def _static_step(prm: np.ndarray, v0: float, v_free: float, w: float, h: float) -> tuple[float, float]:
+    """The set-valued static map's backward-Euler substep ``(F, v1)`` (model.friction.static_implicit_step).
+
+    The stick/slip decision is on the sign of the sliding speed alone (``speed <= 0``: stick),
+    the same comparison in every engine.
+    """
+    stop = v_free / (h * w)
+    if v_free == 0.0:
+        return stop, 0.0
+    sgn = 1.0 if v_free > 0.0 else -1.0
+    level = _level(prm, v0 if v0 * v_free > 0.0 else 0.0)
+    s2 = _side(prm, _F_S2, sgn)
+    speed = (abs(v_free) - h * w * level) / (1.0 + h * w * s2)
+    if speed <= 0.0:
+        return stop, 0.0
+    v1 = sgn * speed
+    return sgn * level + s2 * v1, v1
+
+
+@njit
+def _lugre_step(
+    prm: np.ndarray, z0: float, v0: float, v_free: float, w: float, h: float
+) -> tuple[float, float]:
+    """LuGre's linearly implicit substep ``(F, c1)`` (model.friction.LuGreParams.implicit_step), with ``c1 = dF/dv1``."""
+    s0, s1 = prm[_F_S0], prm[_F_S1]
+    g = _level(prm, v0)
+    x = s0 * abs(v0) / g * h
+    E = math.exp(-x)
+    P = h * _phi(x)
+    s2 = _side(prm, _F_S2, v_free)
+    c0 = s0 * E * z0 + s1 / h * (E - 1.0) * z0
+    c1 = s0 * P + s1 * P / h + s2
+    v1 = (v_free - h * w * c0) / (1.0 + h * w * c1)
+    return c0 + c1 * v1, c1
+
+
+@njit
+def joint_inverse_inertia(m11: float, m12: float, m22: float, joint: int) -> tuple[float, float]:
+    """``((M^-1)_jj, (M^-1)_j0 / (M^-1)_jj)`` of the 2x2 mass matrix (closed-form inverse, one formula for every engine)."""
+    det = m11 * m22 - m12 * m12
+    if joint == 0:
+        return m22 / det, 1.0
+    return m11 / det, -m12 / m11
+
+
+@njit
+def friction_applied(prm: np.ndarray, f_pred: float, dfdu: float, u_pred: float, u: float) -> float:
+    """The friction torque held over the substep: the prediction moved with the command, clipped to breakaway."""
+    f = f_pred + dfdu * (u - u_pred)
+    if prm[_F_LUGRE] == 0.0 and dfdu != 0.0:
+        limit = _side(prm, _F_TS, f)
+        f = min(max(f, -limit), limit)
+    return f
+
+
+@njit
+def friction_predict(
+    prm: np.ndarray, z_new: float, v_new: float, a_other: float, w: float, h: float, ratio: float
+) -> tuple[float, float, float]:
+    """``(z, F, dF/du)`` for the next substep (:class:`JointFriction`), from the finished one's end state."""
+    v_free = v_new + h * a_other
+    if prm[_F_LUGRE] != 0.0:
+        F, c1 = _lugre_step(prm, z_new, v_new, v_free, w, h)
+        dfdu = ratio * c1 * h * w / (1.0 + h * w * c1)
+    else:
+        F, v1 = _static_step(prm, v_new, v_free, w, h)
+        dfdu = ratio if v1 == 0.0 else 0.0
+    return z_new, F, dfdu if prm[_F_TORQUE] != 0.0 else 0.0
+
+
+@njit
+def friction_z_step(prm: np.ndarray, z: float, v: float, h: float) -> float:
+    """LuGre's bristle state after ``h`` at the constant velocity ``v`` (exact, (2.28)); 0 for a static map."""
+    if prm[_F_LUGRE] == 0.0:
+        return 0.0
+    a = prm[_F_S0] * abs(v) / _level(prm, v)
+    x = a * h
+    return z * math.exp(-x) + v * h * _phi(x)
 
 
 class PendulumDamping(PlantComponent):
@@ -79,6 +215,10 @@ class PendulumDamping(PlantComponent):
     def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
         """The torque ``(0, -c_p dtheta_pend)`` [N m]."""
         return np.array([0.0, -self.c_p * x[3]])
+
+    def kernel(self) -> ComponentKernel:
+        """The compiled form: the same torque, ``-c_p dtheta_pend`` at each RK4 stage."""
+        return ComponentKernel(COMPONENT_DAMPING, np.array([self.c_p]))
 
 
 class DeadZoneInput(PlantComponent):
@@ -148,16 +288,18 @@ class JointFriction(PlantComponent):
         self.command_is_torque = bool(command_is_torque)
         self.name = f"{self._prefix[self.joint]}_{type(friction).__name__}"
 
+    def _inverse(self, q: np.ndarray) -> tuple[float, float]:
+        M = self.model.mass_matrix(q)
+        w, ratio = joint_inverse_inertia(float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), self.joint)
+        return float(w), float(ratio)
+
     def _w(self, q: np.ndarray) -> float:
-        j = self.joint
-        return float(np.linalg.inv(self.model.mass_matrix(q))[j, j])
+        """``(M^-1)_jj``: the joint's inverse effective inertia [1/(kg m^2)]."""
+        return self._inverse(q)[0]
 
     def _ratio(self, q: np.ndarray) -> float:
         """``(M^-1)_j0 / (M^-1)_jj``: the joint's acceleration per unit command, in friction units."""
-        if self.joint == 0:
-            return 1.0
-        inv = np.linalg.inv(self.model.mass_matrix(q))
-        return float(inv[1, 0] / inv[1, 1])
+        return self._inverse(q)[1]
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         """Friction predicted for a zero command from the initial state, sensitivity to the command."""
@@ -167,31 +309,29 @@ class JointFriction(PlantComponent):
         return self._predict(state, self.z0, v, 0.0, self._w(q), 1e-3, self._ratio(q))
 
     def _applied(self, z: np.ndarray, u: float) -> float:
-        f = float(z[1]) + float(z[3]) * (u - float(z[4]))
-        if not isinstance(self.friction, LuGreParams) and z[3] != 0.0:
-            limit = self.friction.breakaway(f)
-            f = min(max(f, -limit), limit)
-        return f
+        return float(friction_applied(self._prm, float(z[1]), float(z[3]), float(z[4]), float(u)))
+
+    @property
+    def _prm(self) -> np.ndarray:
+        """The kernel parameters of the current settings (rebuilt if they were reassigned)."""
+        key = (self.friction, self.joint, self.command_is_torque)
+        cached = self.__dict__.get("_kernel_prm")
+        if cached is None or cached[0] != key:
+            cached = (key, friction_params(*key))
+            self.__dict__["_kernel_prm"] = cached
+        prm: np.ndarray = cached[1]
+        return prm
 
     def _predict(
         self, out: np.ndarray, z_new: float, v_new: float, a_other: float, w: float, h: float, ratio: float
     ) -> np.ndarray:
-        v_free = v_new + h * a_other
-        fr = self.friction
-        if isinstance(fr, LuGreParams):
-            F, _ = fr.implicit_step(z_new, v_new, v_free, w, h)
-            g = float(fr.g(float(v_new)))
-            x = fr.sigma0 * abs(v_new) / g * h
-            P = h * phi(x)
-            s2 = fr.sigma2[0] if v_free >= 0.0 else fr.sigma2[1]  # type: ignore[index]
-            c1 = fr.sigma0 * P + fr.sigma1 * P / h + s2
-            dfdu = ratio * c1 * h * w / (1.0 + h * w * c1)
-        else:
-            F, v1 = static_implicit_step(fr, v_new, v_free, w, h)
-            dfdu = ratio if v1 == 0.0 else 0.0
-        out[0], out[1], out[2] = z_new, F, a_other
-        out[3] = dfdu if self.command_is_torque else 0.0
+        out[0], out[1], out[3] = friction_predict(self._prm, z_new, v_new, a_other, w, h, ratio)
+        out[2] = a_other
         return out
+
+    def kernel(self) -> ComponentKernel:
+        """The compiled form: :func:`friction_predict` and :func:`friction_applied`, as this class runs them."""
+        return ComponentKernel(COMPONENT_FRICTION, self._prm.copy())
 
     def forces(self, x: np.ndarray, z: np.ndarray, u: float) -> np.ndarray:
         """The friction torque on the joint, ``-F_applied`` [N m] (0 on the other joint)."""
@@ -207,8 +347,7 @@ class JointFriction(PlantComponent):
         v_old, v_new = float(x_old[2 + j]), float(x_new[2 + j])
         w = self._w(x_new[:2])
         a_other = (v_new - v_old) / h + self._w(x_old[:2]) * self._applied(z, u)
-        fr = self.friction
-        z_new = fr.z_step(float(z[0]), v_new, h) if isinstance(fr, LuGreParams) else 0.0
+        z_new = float(friction_z_step(self._prm, float(z[0]), v_new, h))
         out = np.empty(5)
         out[4] = u
         return self._predict(out, z_new, v_new, a_other, w, h, self._ratio(x_new[:2]))

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from furuta_pin.jit import njit
 from furuta_pin.plant.base import PlantComponent
 from furuta_pin.validate import Bound, require_number
 
@@ -50,6 +51,8 @@ __all__ = [
     "CurrentLoop",
     "CurrentLoopParams",
     "DCMotorParams",
+    "armature_mean",
+    "armature_step",
     "ServoMotor",
     "current_loop_response",
     "pwm_quantise",
@@ -65,6 +68,27 @@ SERIAL_DELAY = 8 * 10 / 115200.0  # [s]
 def _check(owner: str, name: str, value: float, *, positive: bool, allow_inf: bool = False) -> None:
     bound: Bound = "positive" if positive else "non_negative"
     require_number(f"{owner} field '{name}'", value, bound=bound, error=ValueError, allow_inf=allow_inf)
+
+
+@njit
+def armature_step(
+    kb: float, r: float, ell: float, limit: float, i0: float, voltage: float, omega: float, h: float
+) -> float:
+    """Exact armature current after ``h`` s at constant voltage and speed [A] (clipped to ``limit``)."""
+    i_ss = (voltage - kb * omega) / r
+    i1 = i_ss + (i0 - i_ss) * math.exp(-r * h / ell)
+    return min(max(i1, -limit), limit)
+
+
+@njit
+def armature_mean(
+    kb: float, r: float, ell: float, limit: float, i0: float, voltage: float, omega: float, h: float
+) -> float:
+    """Mean armature current over the next ``h`` s at constant voltage and speed [A] (clipped to ``limit``)."""
+    i_ss = (voltage - kb * omega) / r
+    x = r * h / ell
+    mean = i_ss + (i0 - i_ss) * (-math.expm1(-x) / x)
+    return min(max(mean, -limit), limit)
 
 
 @dataclass(frozen=True)
@@ -91,17 +115,12 @@ class DCMotorParams:
         _check("DCMotorParams", "current_limit", self.current_limit, positive=True, allow_inf=True)
 
     def current_step(self, i0: float, voltage: float, omega: float, h: float) -> float:
-        """Exact armature current after ``h`` s at constant voltage and speed [A]."""
-        i_ss = (voltage - self.kb * omega) / self.r
-        i1 = i_ss + (i0 - i_ss) * math.exp(-self.r * h / self.l)
-        return min(max(i1, -self.current_limit), self.current_limit)
+        """Exact armature current after ``h`` s at constant voltage and speed [A] (:func:`armature_step`)."""
+        return float(armature_step(self.kb, self.r, self.l, self.current_limit, i0, voltage, omega, h))
 
     def mean_current(self, i0: float, voltage: float, omega: float, h: float) -> float:
-        """Mean armature current over the next ``h`` s at constant voltage and speed [A]."""
-        i_ss = (voltage - self.kb * omega) / self.r
-        x = self.r * h / self.l
-        mean = i_ss + (i0 - i_ss) * (-math.expm1(-x) / x)
-        return min(max(mean, -self.current_limit), self.current_limit)
+        """Mean armature current over the next ``h`` s at constant voltage and speed [A] (:func:`armature_mean`)."""
+        return float(armature_mean(self.kb, self.r, self.l, self.current_limit, i0, voltage, omega, h))
 
 
 @dataclass(frozen=True)

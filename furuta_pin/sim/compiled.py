@@ -75,6 +75,20 @@ from furuta_pin.controllers.lumped import (
 )
 from furuta_pin.errors import ControllerError, SimulationError
 from furuta_pin.model.dynamics import FurutaModel
+from furuta_pin.plant.base import (
+    COMPONENT_DAMPING,
+    COMPONENT_FRICTION,
+    COMPONENT_VOLTAGE_MOTOR,
+    ComponentKernel,
+    PlantComponent,
+)
+from furuta_pin.plant.friction import (
+    friction_applied,
+    friction_predict,
+    friction_z_step,
+    joint_inverse_inertia,
+)
+from furuta_pin.plant.motor import armature_mean, armature_step
 from furuta_pin.validate import require_number
 
 __all__ = [
@@ -86,10 +100,12 @@ __all__ = [
     "STATUS_STATE",
     "STATUS_TORQUE",
     "BatchResult",
+    "CompiledPlant",
     "FastDynamics",
     "LumpedCoefficients",
     "has_numba",
     "identify",
+    "missing_kernel",
     "policy_from_controller",
     "rollout",
     "sincos",
@@ -211,9 +227,9 @@ def sincos(x: float) -> tuple[float, float]:
 
 
 def _acc(
-    c: np.ndarray, level: bool, a: float, p: float, va: float, vp: float, tau_a: float
+    c: np.ndarray, level: bool, a: float, p: float, va: float, vp: float, tau_a: float, tau_p: float
 ) -> tuple[float, float]:
-    """Joint accelerations of one state under the arm torque (the explicit 2x2 solve)."""
+    """Joint accelerations of one state under the joint torques (the explicit 2x2 solve)."""
     sp, cp = sincos(p)
     m11, dm11, m12, dm12 = _inertia_terms_nb(c, sp, cp)
     m22 = c[8]
@@ -227,7 +243,7 @@ def _acc(
         ga = -sa * ka + ca * ks
         gp = -c[9] * sp + c[10] * cp + ca * (-c[12] * sp + c[13] * cp) + sa * (-c[15] * sp + c[16] * cp)
     r1 = tau_a - (dm11 * va * vp + dm12 * vp * vp) - ga
-    r2 = 0.5 * dm11 * va * va - gp
+    r2 = tau_p + 0.5 * dm11 * va * va - gp
     inv = 1.0 / (m11 * m22 - m12 * m12)
     return (m22 * r1 - m12 * r2) * inv, (m11 * r2 - m12 * r1) * inv
 
@@ -236,22 +252,22 @@ def _rk4(
     c: np.ndarray, level: bool, a: float, p: float, va: float, vp: float, u: float, h: float
 ) -> tuple[float, float, float, float]:
     """One classical RK4 step of length ``h`` under the held torque ``u``."""
-    k1a, k1p = _acc(c, level, a, p, va, vp, u)
+    k1a, k1p = _acc(c, level, a, p, va, vp, u, 0.0)
     a2 = a + 0.5 * h * va
     p2 = p + 0.5 * h * vp
     va2 = va + 0.5 * h * k1a
     vp2 = vp + 0.5 * h * k1p
-    k2a, k2p = _acc(c, level, a2, p2, va2, vp2, u)
+    k2a, k2p = _acc(c, level, a2, p2, va2, vp2, u, 0.0)
     a3 = a + 0.5 * h * va2
     p3 = p + 0.5 * h * vp2
     va3 = va + 0.5 * h * k2a
     vp3 = vp + 0.5 * h * k2p
-    k3a, k3p = _acc(c, level, a3, p3, va3, vp3, u)
+    k3a, k3p = _acc(c, level, a3, p3, va3, vp3, u, 0.0)
     a4 = a + h * va3
     p4 = p + h * vp3
     va4 = va + h * k3a
     vp4 = vp + h * k3p
-    k4a, k4p = _acc(c, level, a4, p4, va4, vp4, u)
+    k4a, k4p = _acc(c, level, a4, p4, va4, vp4, u, 0.0)
     return (
         a + (h / 6.0) * (va + 2.0 * va2 + 2.0 * va3 + va4),
         p + (h / 6.0) * (vp + 2.0 * vp2 + 2.0 * vp3 + vp4),
@@ -273,7 +289,7 @@ def _step(c: np.ndarray, level: bool, x: np.ndarray, u: float, h: float, n: int,
 
 def _acc_batch(c: np.ndarray, level: bool, X: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
     for i in range(X.shape[0]):
-        out[i, 0], out[i, 1] = _acc_one(c, level, X[i, 0], X[i, 1], X[i, 2], X[i, 3], tau[i])
+        out[i, 0], out[i, 1] = _acc_one(c, level, X[i, 0], X[i, 1], X[i, 2], X[i, 3], tau[i], 0.0)
 
 
 def _good(a: float, p: float, va: float, vp: float) -> bool:
@@ -386,10 +402,136 @@ def _rollout(
                     X_err[i, 3] = SVP[j]
 
 
+# ------------------------------------------------------------------ plant components
+def _plant_tau(
+    codes: np.ndarray, P: np.ndarray, zo: np.ndarray, S: np.ndarray, u: float, actuator: bool, vp: float
+) -> tuple[float, float]:
+    """The joint torques of the components at one RK4 stage, summed in component order as :meth:`Plant.derivative`."""
+    ta = 0.0 if actuator else u
+    tp = 0.0
+    for k in range(codes.shape[0]):
+        code = codes[k]
+        o = zo[k]
+        if code == COMPONENT_DAMPING:
+            tp += -P[k, 0] * vp
+        elif code == COMPONENT_FRICTION:
+            f = -friction_applied(P[k], S[o + 1], S[o + 3], S[o + 4], u)
+            if P[k, 0] == 0.0:
+                ta += f
+            else:
+                tp += f
+        elif code == COMPONENT_VOLTAGE_MOTOR:
+            ta += P[k, 0] * S[o + 1]
+    return ta, tp
+
+
+def _rk4_plant(
+    c: np.ndarray,
+    level: bool,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    S: np.ndarray,
+    actuator: bool,
+    u: float,
+    h: float,
+) -> None:
+    """One RK4 substep of the rigid bodies in ``S[:4]`` under the components' torques (their states held)."""
+    a, p, va, vp = S[0], S[1], S[2], S[3]
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp)
+    k1a, k1p = _acc_one(c, level, a, p, va, vp, ta, tp)
+    a2 = a + 0.5 * h * va
+    p2 = p + 0.5 * h * vp
+    va2 = va + 0.5 * h * k1a
+    vp2 = vp + 0.5 * h * k1p
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp2)
+    k2a, k2p = _acc_one(c, level, a2, p2, va2, vp2, ta, tp)
+    a3 = a + 0.5 * h * va2
+    p3 = p + 0.5 * h * vp2
+    va3 = va + 0.5 * h * k2a
+    vp3 = vp + 0.5 * h * k2p
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp3)
+    k3a, k3p = _acc_one(c, level, a3, p3, va3, vp3, ta, tp)
+    a4 = a + h * va3
+    p4 = p + h * vp3
+    va4 = va + h * k3a
+    vp4 = vp + h * k3p
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp4)
+    k4a, k4p = _acc_one(c, level, a4, p4, va4, vp4, ta, tp)
+    S[0] = a + (h / 6.0) * (va + 2.0 * va2 + 2.0 * va3 + va4)
+    S[1] = p + (h / 6.0) * (vp + 2.0 * vp2 + 2.0 * vp3 + vp4)
+    S[2] = va + (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+    S[3] = vp + (h / 6.0) * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
+
+
+def _plant_updates(
+    c: np.ndarray,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    old: np.ndarray,
+    S: np.ndarray,
+    u: float,
+    h: float,
+    peak: np.ndarray,
+) -> None:
+    """The implicit components' updates after a substep (``old`` the state before it), as :meth:`Plant.after_substep`."""
+    for k in range(codes.shape[0]):
+        code = codes[k]
+        o = zo[k]
+        if code == COMPONENT_FRICTION:
+            j = int(P[k, 0])
+            v_old, v_new = old[2 + j], S[2 + j]
+            sp, cp = math.sin(S[1]), math.cos(S[1])
+            m11, _, m12, _ = _inertia_terms_nb(c, sp, cp)
+            w, ratio = joint_inverse_inertia(m11, m12, c[8], j)
+            sp0, cp0 = math.sin(old[1]), math.cos(old[1])
+            m11o, _, m12o, _ = _inertia_terms_nb(c, sp0, cp0)
+            w_old = joint_inverse_inertia(m11o, m12o, c[8], j)[0]
+            applied = friction_applied(P[k], old[o + 1], old[o + 3], old[o + 4], u)
+            a_other = (v_new - v_old) / h + w_old * applied
+            z_new = friction_z_step(P[k], old[o], v_new, h)
+            z, F, dfdu = friction_predict(P[k], z_new, v_new, a_other, w, h, ratio)
+            S[o], S[o + 1], S[o + 2], S[o + 3], S[o + 4] = z, F, a_other, dfdu, u
+        elif code == COMPONENT_VOLTAGE_MOTOR:
+            kb, r, ell, lim = P[k, 1], P[k, 2], P[k, 3], P[k, 4]
+            omega = 0.5 * (old[2] + S[2])
+            i1 = armature_step(kb, r, ell, lim, old[o], u, omega, h)
+            peak[k] = max(peak[k], abs(i1))
+            S[o] = i1
+            S[o + 1] = armature_mean(kb, r, ell, lim, i1, u, S[2], h)
+
+
+def _plant_step(
+    c: np.ndarray,
+    level: bool,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    actuator: bool,
+    s: np.ndarray,
+    u: float,
+    h: float,
+    n: int,
+    out: np.ndarray,
+    peak: np.ndarray,
+) -> None:
+    """``n`` substeps of the augmented state (rigid bodies + components), as :meth:`Plant.advance` on Pinocchio."""
+    S = s.copy()
+    old = s.copy()
+    for _ in range(n):
+        for q in range(S.shape[0]):
+            old[q] = S[q]
+        _rk4_plant(c, level, codes, P, zo, S, actuator, u, h)
+        _plant_updates(c, codes, P, zo, old, S, u, h, peak)
+    for q in range(S.shape[0]):
+        out[q] = S[q]
+
+
 # The compiled kernels (numba when installed) take the plain functions' signatures.
 _InertiaScalar = Callable[[np.ndarray, float, float], tuple[float, float, float, float]]
 _inertia_terms_nb: _InertiaScalar
-_acc_one: Callable[[np.ndarray, bool, float, float, float, float, float], tuple[float, float]]
+_acc_one: Callable[[np.ndarray, bool, float, float, float, float, float, float], tuple[float, float]]
 _rk4_one: Callable[
     [np.ndarray, bool, float, float, float, float, float, float], tuple[float, float, float, float]
 ]
@@ -405,6 +547,10 @@ if has_numba():
     _good = _nb.njit(cache=True, inline="always")(_good)
     _step = _nb.njit(cache=True)(_step)
     _acc_batch = _nb.njit(cache=True)(_acc_batch)
+    _plant_tau = _nb.njit(cache=True, inline="always")(_plant_tau)
+    _rk4_plant = _nb.njit(cache=True)(_rk4_plant)
+    _plant_updates = _nb.njit(cache=True)(_plant_updates)
+    _plant_step = _nb.njit(cache=True)(_plant_step)
     _prange = _nb.prange
 else:  # pragma: no cover - depends on the environment
     _prange = range
@@ -576,6 +722,74 @@ class FastDynamics:
 
     def __repr__(self) -> str:
         return f"FastDynamics({self.model!r}, backend={self.backend!r}, exact={self.exact})"
+
+
+class CompiledPlant:
+    """The rigid bodies and plant components as one compiled sample step (the simulator's ``step`` engine).
+
+    Every component must have a ``kernel()`` (:class:`~furuta_pin.plant.base.ComponentKernel`);
+    the step is then :meth:`Plant.advance <furuta_pin.sim.simulator.Plant.advance>` with the
+    lumped closed form of ``fast`` in place of ``pinocchio.aba``: the same RK4 substeps on the
+    rigid bodies, the same component torques at every stage, and the same implicit updates after
+    every substep, through the components' own kernel functions (one law for both engines).
+
+    Args:
+        fast: the exact compiled dynamics of the model.
+        components: the plant's components, in the plant's order.
+
+    Raises:
+        SimulationError: a component has no kernel (:func:`missing_kernel` names it first).
+    """
+
+    def __init__(self, fast: FastDynamics, components: tuple[PlantComponent, ...]) -> None:
+        kernels: list[ComponentKernel] = []
+        for comp in components:
+            kern = _component_kernel(comp)
+            if kern is None:
+                raise SimulationError(f"plant component {comp.name!r} has no compiled kernel")
+            kernels.append(kern)
+        self.fast = fast
+        self.kernels = tuple(kernels)
+        width = max([1] + [k.params.size for k in kernels])
+        self._codes = np.array([k.code for k in kernels], dtype=np.int64)
+        self._P = np.zeros((len(kernels), width))
+        for i, k in enumerate(kernels):
+            self._P[i, : k.params.size] = k.params
+        offsets, start = [], 4
+        for comp in components:
+            offsets.append(start)
+            start += int(comp.n_states)
+        self._zo = np.array(offsets, dtype=np.int64)
+        self.n_states = start
+        self._actuator = any(c.is_actuator for c in components)
+
+    def step(self, s: np.ndarray, u: float, h: float, n: int) -> np.ndarray:
+        """``n`` substeps of length ``h`` [s] of the augmented state ``s`` under the held command ``u``."""
+        s = np.ascontiguousarray(s, dtype=float)
+        if s.shape != (self.n_states,):
+            raise SimulationError(f"plant state must have {self.n_states} entries, got shape {s.shape}")
+        out = np.empty_like(s)
+        peak = np.zeros(len(self.kernels))
+        fast = self.fast
+        _plant_step(
+            fast._c, fast._level, self._codes, self._P, self._zo, self._actuator, s, float(u), float(h), int(n),
+            out, peak,
+        )  # fmt: skip
+        for k, kern in enumerate(self.kernels):
+            if kern.restore is not None:
+                kern.restore(float(peak[k]))
+        return out
+
+
+def _component_kernel(component: PlantComponent) -> ComponentKernel | None:
+    make = getattr(component, "kernel", None)
+    kern: ComponentKernel | None = make() if callable(make) else None
+    return kern
+
+
+def missing_kernel(components: tuple[PlantComponent, ...]) -> PlantComponent | None:
+    """The first component without a compiled kernel (the one that makes a run fall back), or ``None``."""
+    return next((c for c in components if _component_kernel(c) is None), None)
 
 
 _CACHE: weakref.WeakKeyDictionary[FurutaModel, FastDynamics] = weakref.WeakKeyDictionary()

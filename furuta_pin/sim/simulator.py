@@ -77,7 +77,7 @@ from furuta_pin.sim.log import SimLog
 from furuta_pin.validate import require_number
 
 if TYPE_CHECKING:
-    from furuta_pin.sim.compiled import FastDynamics
+    from furuta_pin.sim.compiled import CompiledPlant, FastDynamics
 
 __all__ = [
     "Plant",
@@ -125,21 +125,24 @@ class Plant:
         self._implicit = [i for i, c in enumerate(self.components) if c.implicit]
         self._tau = np.zeros(2)
         self._fast: FastDynamics | str | None = None
+        self._plant_kernel: CompiledPlant | None = None
 
     def compiled_dynamics(self) -> tuple[FastDynamics | None, str]:
         """The compiled dynamics of :mod:`furuta_pin.sim.compiled` and ``""``, or ``None`` and the reason.
 
         Available for a plant whose every part has a kernel: the rigid bodies when numba is
         installed and the lumped closed form is exact for this model (checked against
-        Pinocchio by :class:`furuta_pin.sim.compiled.FastDynamics`); plant components have
-        no compiled kernel yet, so a plant with components runs on Pinocchio.
+        Pinocchio by :class:`furuta_pin.sim.compiled.FastDynamics`), and every component with a
+        ``kernel()`` (:class:`~furuta_pin.sim.compiled.CompiledPlant`); the reason names the first
+        component without one. The component kernels are rebuilt at each call (a run calls it once).
         """
-        if self.components:
-            names = ", ".join(repr(c.name) for c in self.components)
-            return None, f"plant component(s) {names} have no compiled kernel"
-        if self._fast is None:
-            from furuta_pin.sim.compiled import dynamics_for, has_numba
+        from furuta_pin.sim.compiled import CompiledPlant, dynamics_for, has_numba, missing_kernel
 
+        self._plant_kernel = None
+        lacking = missing_kernel(self.components)
+        if lacking is not None:
+            return None, f"plant component {lacking.name!r} has no compiled kernel"
+        if self._fast is None:
             if not has_numba():
                 self._fast = "numba is not installed"
             else:
@@ -149,11 +152,15 @@ class Plant:
                 )
         if isinstance(self._fast, str):
             return None, self._fast
+        if self.components:
+            self._plant_kernel = CompiledPlant(self._fast, self.components)
         return self._fast, ""
 
     def fast_stepper(self) -> FastDynamics | None:
         """The compiled dynamics, or ``None`` (see :meth:`compiled_dynamics`)."""
-        return self.compiled_dynamics()[0]
+        if isinstance(self._fast, str) or (self.components and self._plant_kernel is None):
+            return None
+        return self._fast if self._fast is not None else self.compiled_dynamics()[0]
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         """Augmented initial state ``(x0, z_1(0), ...)``."""
@@ -196,6 +203,8 @@ class Plant:
         """
         fast = self.fast_stepper() if compiled else None
         if fast is not None:
+            if self._plant_kernel is not None:
+                return self._plant_kernel.step(s, u, h, m)
             return fast.step(s, u, h, m)
 
         def f(y: np.ndarray) -> np.ndarray:
@@ -397,6 +406,12 @@ class Simulator:
             return "pinocchio", why
         if cfg.engine == "step":
             return "step", ""
+        if plant.components:
+            names = ", ".join(repr(c.name) for c in plant.components)
+            return (
+                "step",
+                f"plant component(s) {names} run per sample (compiled step), not in the whole-run loop",
+            )
         sens = self.sensors
         if kernel_of(self.controller) is None:
             return "step", f"controller {self.controller.name!r} has no compiled kernel"
