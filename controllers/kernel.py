@@ -51,6 +51,7 @@ __all__ = [
 MEM_MODE, MEM_TARGET, MEM_T_CATCH, MEM_ARM_TARGET = 0, 1, 2, 3
 N_MEM = 4
 
+
 def initial_memory() -> np.ndarray:
     """A fresh memory vector: swing-up mode, target 0, no catch yet."""
     mem = np.zeros(N_MEM)

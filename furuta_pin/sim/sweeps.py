@@ -57,7 +57,7 @@ from furuta_pin.description.rig import Rig
 from furuta_pin.errors import SimulationError
 from furuta_pin.model.dynamics import FurutaModel, load_model
 from furuta_pin.plant.sensors import SensorConfig
-from furuta_pin.sim.simulator import DIVERGED, SimConfig, Simulator
+from furuta_pin.sim.simulator import DIVERGED, Plant, SimConfig, Simulator
 
 __all__ = [
     "JOBLIB_FLOOR",
@@ -73,6 +73,7 @@ __all__ = [
     "kernel_ok",
     "largest_recovered",
     "monte_carlo",
+    "monte_carlo_plants",
     "plan_chunks",
     "recovers",
     "success_map",
@@ -626,11 +627,13 @@ class MonteCarloResult:
 
     Attributes:
         names: the perturbed fields.
-        factors: the multiplicative factor of each field per sample, (n, len(names)).
+        factors: the multiplicative factor of each field per sample, (n, len(names)); the drawn
+            values themselves when ``quantity`` is ``"value"`` (:func:`monte_carlo_plants`).
         caught: balanced at the end per sample, (n,) (``False`` where the run raised).
         status: 0 the run finished, 1 it raised, (n,).
         errors: the runs that raised (``state`` is the initial state), with their messages.
         confidence: of the interval.
+        quantity: ``"factor"`` or ``"value"``: what ``factors`` holds.
     """
 
     names: tuple[str, ...]
@@ -639,6 +642,7 @@ class MonteCarloResult:
     status: np.ndarray
     errors: tuple[TaskError, ...] = ()
     confidence: float = 0.95
+    quantity: str = "factor"
     probability: float = field(init=False)
     interval: tuple[float, float] = field(init=False)
 
@@ -726,3 +730,90 @@ def monte_carlo(
         for i in np.flatnonzero(status)
     )
     return MonteCarloResult(tuple(rel_std), factors, caught, status, errors, confidence)
+
+
+def _plants_chunk(
+    nominal: FurutaModel,
+    builders: list[Callable[[], Plant]],
+    factory: Callable[[FurutaModel], Controller],
+    x0: np.ndarray,
+    config: SimConfig,
+    sensors: SensorConfig,
+    window: float,
+    pin: bool,
+) -> Outcome:
+    n = len(builders)
+    ok, status, msgs = np.zeros(n, bool), np.zeros(n, np.int8), [""] * n
+    with _one_numba_thread(pin):
+        try:
+            ctl = factory(nominal)  # designed once, on the nominal model
+        except Exception as exc:  # noqa: BLE001 - reported for every sample of the chunk
+            return ok, np.ones(n, np.int8), [_describe(exc)] * n
+        for i, build in enumerate(builders):
+            try:
+                log = Simulator(build(), ctl, config, sensors).run(x0)
+            except SimulationError as exc:
+                if not str(exc).startswith(DIVERGED):
+                    status[i], msgs[i] = 1, _describe(exc)
+                continue  # a diverged loop is a failure (caught stays False), not an error
+            except Exception as exc:  # noqa: BLE001 - reported with its state and draw
+                status[i], msgs[i] = 1, _describe(exc)
+                continue
+            ok[i] = is_balanced(log.t, log.x, window)
+    return ok, status, msgs
+
+
+def monte_carlo_plants(
+    nominal: FurutaModel,
+    factory: Callable[[FurutaModel], Controller],
+    builders: Sequence[Callable[[], Plant]],
+    names: Sequence[str],
+    values: np.ndarray,
+    x0: Sequence[float],
+    config: SimConfig,
+    sensors: SensorConfig | None = None,
+    n_jobs: int = 2,
+    window: float = 2.0,
+    progress: bool = True,
+    scheduler: Scheduler | None = None,
+    address: str | None = None,
+    confidence: float = 0.95,
+) -> MonteCarloResult:
+    """The catch probability of ``factory``'s controller (designed on ``nominal``) over drawn plants.
+
+    Each builder (a picklable zero-argument callable, run in the worker) returns one drawn
+    :class:`Plant`; ``names`` and ``values`` (n, len(names)) describe the draws and are reported
+    as the result's ``factors`` with ``quantity = "value"``.
+
+    Raises:
+        SimulationError: no builders, ``values`` of the wrong shape, or bad execution settings.
+    """
+    n = len(builders)
+    vals = np.asarray(values, dtype=float)
+    if n < 1 or vals.shape != (n, len(names)):
+        raise SimulationError(
+            f"Monte Carlo needs >= 1 drawn plant and values of shape ({n}, {len(names)}), got {vals.shape}"
+        )
+    x = np.asarray(x0, dtype=float).reshape(4)
+    sens = sensors or SensorConfig.exact()
+    if scheduler is None:
+        scheduler = "serial" if n_jobs == 1 else "loky"
+    with executor(scheduler, n_jobs, address) as workers:
+        chunks = plan_chunks(n, workers)
+        args = [
+            (nominal, list(builders[c]), factory, x, config, sens, window, scheduler != "serial")
+            for c in chunks
+        ]
+        parts = _parallel_map(_plants_chunk, args, progress, "Monte Carlo", n)
+    caught = np.concatenate([p[0] for p in parts])
+    status = np.concatenate([p[1] for p in parts])
+    msgs = [m for p in parts for m in p[2]]
+    errors = tuple(
+        TaskError(
+            int(i),
+            tuple(float(v) for v in x),  # type: ignore[arg-type]  # a state has 4 entries
+            f"draw {dict(zip(names, vals[i].round(10).tolist()))}: {msgs[i]}",
+        )
+        for i in np.flatnonzero(status)
+    )
+    return MonteCarloResult(tuple(names), vals, caught, status, errors, confidence, quantity="value")

@@ -5,9 +5,11 @@
 * ``roa``: the largest initial pendulum angle ``theta*`` a stabiliser recovers from
   ``(0, theta*, 0, 0)`` (coarse scan then bisection);
 * ``montecarlo``: ``--samples N`` rigs drawn around ``--rig`` with ``--rel-std
-  field=value,...`` (lognormal, mean 1), the controller designed on the nominal rig; prints
-  the catch probability and its 95 % Wilson interval. (An identified model's standard
-  errors are not in the model folder format yet, so ``--model`` is not accepted here.)
+  field=value,...`` (lognormal, mean 1), or from an identified model's uncertainty with
+  ``--model DIR`` (a folder of ``identify --save-model``: each effect parameter with a standard
+  error drawn normal and independent, truncated to its physical set; the inertias from
+  ``base_parameters_stderr`` when saved; :mod:`furuta_pin.sweep.model_draws`), the controller
+  designed on the nominal rig; prints the catch probability and its 95 % Wilson interval.
 
 ``--backend loky|dask|ray`` chooses where the runs go (``--workers`` local processes, or
 the scheduler at ``--address``); ``serial`` runs in this process. Writes ``<kind>.csv``
@@ -50,7 +52,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("kind", choices=KINDS, help="success | roa | montecarlo")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--rig", default=None, help="preset rig (default hernandez_guzman)")
-    src.add_argument("--model", default=None, help="a URDF file, or a folder holding one (success, roa)")
+    src.add_argument(
+        "--model",
+        default=None,
+        help="a URDF file or a folder holding one (success, roa); montecarlo: a saved model folder",
+    )
     p.add_argument(
         "--controller", default=None, help="registry controller (default: textbook_window; roa: lqr)"
     )
@@ -72,6 +78,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--ts", type=float, default=None, help="control period [s] (default: the rig's)")
     p.add_argument("--substep", type=float, default=1e-3, help="largest RK4 step [s] (default 0.001)")
+    p.add_argument(
+        "--saturation", type=float, default=None, help="torque limit [N m] (default: the rig's; a URDF: none)"
+    )
     p.add_argument(
         "--sensors",
         default="exact",
@@ -132,6 +141,26 @@ def _rel_std(text: str | None) -> dict[str, float]:
     return out
 
 
+def _saved_model_draws(args: argparse.Namespace) -> tuple[tuple[Any, float], Any]:
+    """``((draws, ts), nominal model)`` of ``montecarlo --model DIR`` (a saved model folder)."""
+    from furuta_pin.identify.saved_model import EFFECTS_FILE, load_saved_model
+    from furuta_pin.sweep.model_draws import draw_models
+
+    if args.rel_std is not None:
+        raise UsageError(
+            "--rel-std draws around a preset (--rig); --model DIR draws from the saved model's standard errors"
+        )
+    folder = Path(args.model)
+    if not (folder / EFFECTS_FILE).is_file():
+        raise UsageError(
+            f"--model {args.model!r}: montecarlo needs a saved model folder (model.urdf and {EFFECTS_FILE}, "
+            "written by identify --save-model)"
+        )
+    draws = draw_models(folder, args.samples, args.seed)
+    saved = load_saved_model(folder)
+    return (draws, saved.ts), saved.simulation_model()
+
+
 def _model_path(text: str) -> str:
     path = Path(text)
     if path.is_dir():
@@ -190,8 +219,9 @@ def _figure(kind: str, path: Path, data: dict[str, Any]) -> None:
             ax.plot(x[mask], y[mask], style, ms=4, label=label)
         if np.any(st):
             ax.plot(x[st != 0], y[st != 0], "ks", ms=4, label="raised (not counted)")
-        ax.set_xlabel(f"factor on {data['names'][0]}")
-        ax.set_ylabel(f"factor on {data['names'][1]}" if f.shape[1] > 1 else "")
+        what = "factor on" if data.get("quantity", "factor") == "factor" else "drawn"
+        ax.set_xlabel(f"{what} {data['names'][0]}")
+        ax.set_ylabel(f"{what} {data['names'][1]}" if f.shape[1] > 1 else "")
         lo, hi = data["interval"]
         ax.set_title(f"catch probability {data['probability']:.3f} (95 % Wilson {lo:.3f}-{hi:.3f})")
         ax.legend()
@@ -224,13 +254,13 @@ def main(argv: list[str] | None = None) -> int:
         _positive(args)
         if args.address is not None and args.backend not in ("dask", "ray"):
             raise UsageError(f"--address needs --backend dask or ray, got --backend {args.backend}")
+        saved_draws = None
         if args.model is not None and args.kind == "montecarlo":
-            raise UsageError(
-                "montecarlo draws rigs around a preset (--rig with --rel-std); an identified model's "
-                "standard errors are not in the model folder yet"
-            )
-        spec = _model_path(args.model) if args.model is not None else (args.rig or "hernandez_guzman")
-        model = load_model(spec)
+            saved_draws, model = _saved_model_draws(args)
+            spec = args.model
+        else:
+            spec = _model_path(args.model) if args.model is not None else (args.rig or "hernandez_guzman")
+            model = load_model(spec)
         rig = model.rig
         name = args.controller or ("lqr" if args.kind == "roa" else "textbook_window")
         if name not in REGISTRY:
@@ -238,10 +268,14 @@ def main(argv: list[str] | None = None) -> int:
         factory = functools.partial(make_controller, name)
         factory(model)  # a controller that cannot be built for this rig is bad input, said once here
         ts = args.ts if args.ts is not None else (rig.ts if rig is not None else None)
+        if ts is None and saved_draws is not None:
+            ts = saved_draws[1]  # the identified log's sample period
         if ts is None:
             raise UsageError("a URDF model has no sample period: pass --ts")
         duration = args.duration if args.duration is not None else (3.0 if args.kind == "roa" else 10.0)
         sat = rig.torque_limit if rig is not None else math.inf
+        if args.saturation is not None:
+            sat = args.saturation
         config = SimConfig(ts=ts, duration=duration, substep=min(args.substep, ts), saturation=sat)
         backend: sweeps.Backend
         if args.sensors == "rig":
@@ -271,16 +305,28 @@ def main(argv: list[str] | None = None) -> int:
                 model, factory, config, sensors, backend, args.coarse, args.upper, args.tol, **kw
             )
         else:
-            rel = _rel_std(args.rel_std)
             x0 = floats(args.x0, "--x0") if args.x0 is not None else [0.0, math.pi - 0.1, 0.0, 0.0]
             if len(x0) != 4:
                 raise UsageError(f"--x0 must be 4 comma-separated numbers, got {len(x0)}")
-            if rig is None:  # not reached: montecarlo takes a preset (checked above)
-                raise UsageError("montecarlo draws rigs around a preset: pass --rig")
-            sweeps.draw_rigs(rig, rel, 1)  # validate the fields before any work
-            run = lambda: sweeps.monte_carlo(  # noqa: E731
-                rig, factory, rel, args.samples, x0, config, sensors, args.seed, **kw
-            )
+            if saved_draws is not None:
+                draws = saved_draws[0]
+                from furuta_pin.sweep.model_draws import build_plant
+
+                builders = [functools.partial(build_plant, draws.folder, d) for d in draws.draws]
+                run = lambda: sweeps.monte_carlo_plants(  # noqa: E731
+                    model, factory, builders, draws.names, draws.values, x0, config, sensors, **kw
+                )
+            else:
+                rel = _rel_std(args.rel_std)
+                if rig is None:
+                    raise UsageError(
+                        "montecarlo draws rigs around a preset (--rig with --rel-std) or from a saved model "
+                        "(--model DIR)"
+                    )
+                sweeps.draw_rigs(rig, rel, 1)  # validate the fields before any work
+                run = lambda: sweeps.monte_carlo(  # noqa: E731
+                    rig, factory, rel, args.samples, x0, config, sensors, args.seed, **kw
+                )
     except (UsageError, FurutaError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -331,15 +377,24 @@ def main(argv: list[str] | None = None) -> int:
             [i, *[f"{v:.8g}" for v in f], int(c), int(s), m]
             for i, (f, c, s, m) in enumerate(zip(result.factors, result.caught, result.status, msgs))
         ]
+        prefix = "factor" if result.quantity == "factor" else "value"
         _write_csv(
-            csv_path, ["sample", *[f"factor_{n}" for n in result.names], "caught", "raised", "error"], rows
+            csv_path, ["sample", *[f"{prefix}_{n}" for n in result.names], "caught", "raised", "error"], rows
         )
         lo, hi = result.interval
         summary.update(
             probability=result.probability, interval=[lo, hi], samples=len(result.caught), errors=len(errors)
         )
+        if saved_draws is not None:
+            summary.update(
+                drawn=list(result.names),
+                distribution="independent normal per standard error, truncated to the physical set",
+                inertia=saved_draws[0].inertia,
+                redrawn=saved_draws[0].redrawn,
+            )
         _figure("montecarlo", png_path, {**summary, "names": result.names, "factors": result.factors,
-                                         "caught": result.caught, "status": result.status})  # fmt: skip
+                                         "caught": result.caught, "status": result.status,
+                                         "quantity": result.quantity})  # fmt: skip
         text = f"catch probability {result.probability:.3f}, 95 % Wilson interval [{lo:.3f}, {hi:.3f}]"
     summary["files"] = {"csv": str(csv_path), "figure": str(png_path)}
     if args.json:
