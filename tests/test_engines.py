@@ -135,16 +135,17 @@ def test_compiled_run_equals_the_pinocchio_reference(name):
 
 
 def test_fallbacks_are_per_run_and_say_why(caplog):
-    """A component without a kernel runs on Pinocchio (named); kernels, sensors, delay run per sample, compiled."""
+    """A component without a kernel runs on Pinocchio (named), noise or a Python law per sample; the rest compiles."""
     model = load_model("hernandez_guzman")
     cfg = SimConfig(ts=0.01, duration=0.2, substep=1e-3)
     lqr = make_controller("lqr", model)
     x0 = [0.0, 0.1, 0.0, 0.0]
     cases = [
         (Simulator(Plant(model, [_NoKernel()]), lqr, cfg), "pinocchio", "'no_kernel' has no compiled kernel"),
-        (Simulator(Plant(model, [PendulumDamping()]), lqr, cfg), "step", "run per sample"),
-        (Simulator(model, lqr, cfg, SensorConfig(counts_per_rev=(1024, 1024))), "step", "sensors"),
-        (Simulator(model, lqr, replace(cfg, delay=1)), "step", "delay"),
+        (Simulator(Plant(model, [PendulumDamping()]), lqr, cfg), "compiled", None),
+        (Simulator(model, lqr, cfg, SensorConfig(counts_per_rev=(1024, 1024))), "compiled", None),
+        (Simulator(model, lqr, replace(cfg, delay=1)), "compiled", None),
+        (Simulator(model, lqr, cfg, SensorConfig(noise_std=1e-4)), "step", "noise"),
         (Simulator(model, _PythonLaw(), cfg), "step", "has no compiled kernel"),
         (Simulator(model, lqr, replace(cfg, integrator="adaptive")), "pinocchio", "adaptive"),
         (Simulator(model, lqr, cfg), "compiled", None),
@@ -298,3 +299,30 @@ def test_set_valued_friction_sticks_or_slips_alike_in_both_engines(ratio):
     assert np.abs(a.x - b.x).max() <= 1e-10
     moved = np.abs(a.x[:, 2]).max()
     assert (moved <= 1e-12) if ratio < 1 else (moved > 1e-2)
+
+
+@pytest.mark.parametrize("rig", ["hernandez_guzman", "acosta", "kasahara"])
+def test_whole_run_compiles_with_encoders_delay_and_friction(rig):
+    """A kernel law with the rig's encoders, a sample of delay and friction is one compiled call.
+
+    It equals the per-sample loop (Python sensors, delay line, controller call) bit for bit, and the
+    Pinocchio engine to 1e-10 over the first 0.5 s: the encoders' counts are the same in every engine,
+    so between count changes the torque is the same and the upright's open-loop instability (about
+    e^(9 t) on these rigs) grows the integrators' rounding difference, 1e-9 after 1.5 s.
+    """
+    from furuta_pin.sim.scenario import Scenario, run_scenario
+
+    sc = dict(rig=rig, controller="lqr", x0=(0.0, 0.1, 0.0, 0.0), duration=1.5, delay=1, compensation=False)
+    runs = {e: run_scenario(Scenario(engine=e, **sc)) for e in ("compiled", "step", "pinocchio")}
+    fast, step, ref = (runs[e].log for e in ("compiled", "step", "pinocchio"))
+    assert (fast.meta["engine"], step.meta["engine"]) == ("compiled", "step")
+    for name in ("x", "x_meas", "tau", "tau_cmd"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(step, name))
+    early = fast.t <= 0.5
+    assert np.abs(fast.x[early] - ref.x[early]).max() <= 1e-10
+    np.testing.assert_array_equal(fast.x_meas[:, :2], ref.x_meas[:, :2])  # the same encoder counts throughout
+    assert fast.tau[0] == 0.0 and np.any(fast.tau[1:] != 0.0)  # the delay line starts empty
+    res = 2 * math.pi / np.array(runs["compiled"].model.rig.counts_per_rev)
+    counts = (fast.x_meas[:, :2] - fast.x_meas[0, :2]) / res
+    assert np.abs(counts - np.round(counts)).max() <= 1e-6  # whole encoder counts
+    assert np.abs(fast.x[-1] - fast.x[0]).max() > 1e-3  # the loop moved the state

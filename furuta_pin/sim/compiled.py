@@ -106,6 +106,7 @@ __all__ = [
     "has_numba",
     "identify",
     "missing_kernel",
+    "run_one",
     "policy_from_controller",
     "rollout",
     "sincos",
@@ -528,6 +529,106 @@ def _plant_step(
         out[q] = S[q]
 
 
+def _run_one(
+    c: np.ndarray,
+    level: bool,
+    law: Callable[..., float],
+    prm: np.ndarray,
+    mem: np.ndarray,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    actuator: bool,
+    s0: np.ndarray,
+    ts: float,
+    n_samples: int,
+    n_sub: int,
+    lim: float,
+    delay: int,
+    sensing: np.ndarray,
+    X: np.ndarray,
+    XM: np.ndarray,
+    U: np.ndarray,
+    CMD: np.ndarray,
+    MODE: np.ndarray,
+    peak: np.ndarray,
+    err: np.ndarray,
+) -> int:
+    """One whole simulator run in one compiled loop: sensors, law, saturation, delay, plant with components.
+
+    The per-sample loop of :meth:`Simulator.run <furuta_pin.sim.simulator.Simulator.run>`, step
+    for step: the encoders quantise ``origin + res floor((theta - origin) / res)`` (as
+    :class:`~furuta_pin.plant.sensors.Encoder`), the rates are exact, the backward difference
+    (0 at the first sample) or its first-order filter, the law sees the measured state, the
+    clipped command enters the delay line (whole samples, zeros first) and the plant takes
+    ``n_sub`` substeps (:func:`_plant_step`). ``sensing`` is ``(res_arm, res_pend, origin_arm,
+    origin_pend, velocity mode (0 exact, 1 backward, 2 filter), filter factor a)`` with ``res = 0``
+    for exact angles. Returns 0, 1 (the law returned a non-finite torque at the sample stored in
+    ``err``) or 2 (the state became non-finite after that sample).
+    """
+    ns = s0.shape[0]
+    S = s0.copy()
+    out = np.empty(ns)
+    line = np.zeros(max(delay, 1))
+    prev_a = 0.0
+    prev_p = 0.0
+    va_f = 0.0
+    vp_f = 0.0
+    h = ts / n_sub
+    res_a, res_p, org_a, org_p, mode, fa = (
+        sensing[0],
+        sensing[1],
+        sensing[2],
+        sensing[3],
+        sensing[4],
+        sensing[5],
+    )
+    for k in range(n_samples + 1):
+        t = k * ts
+        ma = S[0] if res_a == 0.0 else org_a + res_a * math.floor((S[0] - org_a) / res_a)
+        mp = S[1] if res_p == 0.0 else org_p + res_p * math.floor((S[1] - org_p) / res_p)
+        if mode == 0.0:
+            ra, rp = S[2], S[3]
+        else:
+            ra = 0.0 if k == 0 else (ma - prev_a) / ts
+            rp = 0.0 if k == 0 else (mp - prev_p) / ts
+            if mode == 2.0:
+                va_f = fa * va_f + (1.0 - fa) * ra
+                vp_f = fa * vp_f + (1.0 - fa) * rp
+                ra, rp = va_f, vp_f
+        prev_a, prev_p = ma, mp
+        cmd = law(prm, mem, t, ma, mp, ra, rp)
+        if not math.isfinite(cmd):
+            err[0] = t
+            for q in range(4):
+                err[1 + q] = S[q]
+            return 1
+        u = min(max(cmd, -lim), lim)
+        if delay > 0:
+            j = k % delay
+            applied = line[j]
+            line[j] = u
+            u = applied
+        X[k, 0], X[k, 1], X[k, 2], X[k, 3] = S[0], S[1], S[2], S[3]
+        XM[k, 0], XM[k, 1], XM[k, 2], XM[k, 3] = ma, mp, ra, rp
+        U[k] = u
+        CMD[k] = cmd
+        MODE[k] = mem[0]
+        if k == n_samples:
+            break
+        _plant_step(c, level, codes, P, zo, actuator, S, u, h, n_sub, out, peak)
+        good = _good(out[0], out[1], out[2], out[3])
+        for q in range(ns):
+            good = good and math.isfinite(out[q])
+            S[q] = out[q]
+        if not good:
+            err[0] = t
+            for q in range(4):
+                err[1 + q] = X[k, q]
+            return 2
+    return 0
+
+
 # The compiled kernels (numba when installed) take the plain functions' signatures.
 _InertiaScalar = Callable[[np.ndarray, float, float], tuple[float, float, float, float]]
 _inertia_terms_nb: _InertiaScalar
@@ -573,6 +674,70 @@ def _compiled_rollout() -> Callable[..., None]:
         )  # fmt: skip
         _COMPILED_ROLLOUT.append(_nb.njit(sig, parallel=True, cache=True)(_rollout))
     return _COMPILED_ROLLOUT[0]
+
+
+_COMPILED_RUN: list[Callable[..., int]] = []
+
+
+def _compiled_run_one() -> Callable[..., int]:
+    """:func:`_run_one` compiled once for every law (the law a first-class function), on first use."""
+    if not has_numba():  # pragma: no cover - depends on the environment
+        return _run_one
+    if not _COMPILED_RUN:
+        from numba import types as nt
+
+        f64, i64, vec, mat = nt.float64, nt.int64, nt.float64[::1], nt.float64[:, ::1]
+        law = nt.FunctionType(f64(vec, vec, f64, f64, f64, f64, f64))
+        ivec, b = nt.int64[::1], nt.boolean
+        sig = i64(
+            vec, b, law, vec, vec, ivec, mat, ivec, b, vec, f64, i64, i64, f64, i64, vec,
+            mat, mat, vec, vec, vec, vec, vec,
+        )  # fmt: skip
+        _COMPILED_RUN.append(_nb.njit(sig, cache=True)(_run_one))
+    return _COMPILED_RUN[0]
+
+
+def run_one(
+    plant: CompiledPlant,
+    kernel: Kernel,
+    s0: np.ndarray,
+    memory: np.ndarray,
+    *,
+    ts: float,
+    n_samples: int,
+    n_sub: int,
+    saturation: float,
+    delay: int,
+    sensing: np.ndarray,
+) -> tuple[int, dict[str, np.ndarray]]:
+    """One simulator run as one compiled call (:func:`_run_one`); returns its status and records.
+
+    The records are ``x``, ``x_meas`` (n + 1, 4), ``u``, ``u_cmd``, ``mode`` (n + 1,), ``memory``
+    (the law's final memory), ``peak`` (per component) and ``error`` (time and state of an error).
+    """
+    n = int(n_samples)
+    rec = {
+        "x": np.full((n + 1, 4), np.nan),
+        "x_meas": np.full((n + 1, 4), np.nan),
+        "u": np.full(n + 1, np.nan),
+        "u_cmd": np.full(n + 1, np.nan),
+        "mode": np.full(n + 1, np.nan),
+        "peak": np.zeros(len(plant.kernels)),
+        "error": np.full(5, np.nan),
+    }
+    mem = np.ascontiguousarray(memory, dtype=float).copy()
+    fast = plant.fast
+    status = _compiled_run_one()(
+        fast._c, fast._level, kernel.law, kernel.params, mem, plant._codes, plant._P, plant._zo,
+        plant._actuator, np.ascontiguousarray(s0, dtype=float), float(ts), n, int(n_sub), float(saturation),
+        int(delay), np.ascontiguousarray(sensing, dtype=float), rec["x"], rec["x_meas"], rec["u"],
+        rec["u_cmd"], rec["mode"], rec["peak"], rec["error"],
+    )  # fmt: skip
+    rec["memory"] = mem
+    for k, kern in enumerate(plant.kernels):
+        if kern.restore is not None:
+            kern.restore(float(rec["peak"][k]))
+    return int(status), rec
 
 
 # ------------------------------------------------------------------ the dynamics

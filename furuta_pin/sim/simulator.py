@@ -406,25 +406,19 @@ class Simulator:
             return "pinocchio", why
         if cfg.engine == "step":
             return "step", ""
-        if plant.components:
-            names = ", ".join(repr(c.name) for c in plant.components)
-            return (
-                "step",
-                f"plant component(s) {names} run per sample (compiled step), not in the whole-run loop",
-            )
         sens = self.sensors
         if kernel_of(self.controller) is None:
             return "step", f"controller {self.controller.name!r} has no compiled kernel"
-        if not (sens.counts_per_rev is None and sens.noise_std == 0 and sens.velocity == "exact"):
-            return "step", "the sensors (encoders, noise or a rate estimator) run per sample in Python"
-        if cfg.delay:
-            return "step", "the input delay runs per sample in Python"
+        if sens.noise_std != 0:
+            return "step", "the sensor noise (a numpy random stream) runs per sample in Python"
         return "compiled", ""
 
     def _run_compiled(self, x0: np.ndarray, meta: dict[str, str]) -> SimLog:
-        """The whole run as one compiled loop (exact sensors, no delay; see the module docstring)."""
+        """The whole run as one compiled call (:func:`furuta_pin.sim.compiled.run_one`; see the module docstring)."""
+        import math as _math
+
         from furuta_pin.controllers.kernel import initial_memory
-        from furuta_pin.sim.compiled import rollout
+        from furuta_pin.sim.compiled import CompiledPlant, run_one
 
         plant = self.plant
         assert isinstance(plant, Plant)
@@ -434,39 +428,48 @@ class Simulator:
         assert kernel is not None
         fast = plant.fast_stepper()
         assert fast is not None  # the engine is "compiled" only with compiled dynamics
-        res = rollout(
-            fast,
+        s0 = plant.initial_state(x0)
+        sens = self.sensors
+        sensing = np.zeros(6)
+        if sens.counts_per_rev is not None:  # the encoders count from the start pose (Sensor.reset)
+            sensing[:2] = [2.0 * _math.pi / int(c) for c in sens.counts_per_rev]
+            sensing[2:4] = x0[:2]
+        sensing[4] = {"exact": 0.0, "backward": 1.0, "filter": 2.0}[sens.velocity]
+        if sens.velocity == "filter":
+            sensing[5] = _math.exp(-cfg.ts / sens.filter_tau)
+        status, rec = run_one(
+            CompiledPlant(fast, plant.components),
             kernel,
-            x0.reshape(1, 4),
+            s0,
+            initial_memory(),
             ts=cfg.ts,
-            duration=cfg.n_samples * cfg.ts,
-            substep=cfg.ts / cfg.n_substeps,
+            n_samples=cfg.n_samples,
+            n_sub=cfg.n_substeps,
             saturation=cfg.saturation,
-            record_every=1,
-            memory=initial_memory(),
-            on_error="report",
+            delay=int(cfg.delay),
+            sensing=sensing,
         )
         if kernel.restore is not None:
-            kernel.restore(res.memory[0])
-        if res.status[0]:
-            k = int(round(res.t_error[0] / cfg.ts))
-            x = np.array2string(res.x_error[0], precision=4)
-            if res.status[0] == 1:
+            kernel.restore(rec["memory"])
+        if status:
+            t_err = float(rec["error"][0])
+            x = np.array2string(rec["error"][1:], precision=4)
+            if status == 1:
                 raise ControllerError(
-                    f"controller '{self.controller.name}' returned a non-finite torque at t = {k * cfg.ts:.4f} s, "
+                    f"controller '{self.controller.name}' returned a non-finite torque at t = {t_err:.4f} s, "
                     f"state x = {x} (its law is undefined there, e.g. the (15.10) denominator <= 0)"
                 )
-            raise SimulationError(f"{DIVERGED} after t = {k * cfg.ts:.4f} s (from x = {x})")
-        x_log = res.x[0]
-        modes = np.where(res.mode_log[0] == 1.0, kernel.modes[1], kernel.modes[0])
+            raise SimulationError(f"{DIVERGED} after t = {t_err:.4f} s (from x = {x})")
+        x_log = rec["x"]
+        modes = np.where(rec["mode"] == 1.0, kernel.modes[1], kernel.modes[0])
         return SimLog(
-            t=res.t,
+            t=cfg.ts * np.arange(cfg.n_samples + 1),
             x=x_log,
-            tau=res.u[0],
-            tau_cmd=res.u_cmd[0],
+            tau=rec["u"],
+            tau_cmd=rec["u_cmd"],
             energy=fast.energy_batch(x_log),
             mode=modes,
-            x_meas=x_log.copy(),
+            x_meas=rec["x_meas"],
             meta=meta,
         )
 
