@@ -41,14 +41,17 @@ Engines
 ``SimConfig.engine`` chooses how a run is computed; every engine gives the same log to
 rounding (``tests/test_engines.py`` checks 1e-10):
 
-* ``"compiled"`` (default): for a plant whose every part has a compiled kernel (today: the
-  rigid bodies, when :class:`furuta_pin.sim.compiled.FastDynamics` reproduces Pinocchio), a
-  controller with a kernel (:mod:`furuta_pin.controllers.kernel`), exact sensors and no delay,
-  the whole run is one compiled loop (:func:`furuta_pin.sim.compiled.rollout` on one state).
-  Otherwise it falls back, per run, to the per-sample loop below with the compiled sample step,
-  or to Pinocchio when a plant component has no kernel;
+* ``"compiled"`` (default): for a plant whose every part has a compiled kernel (the rigid
+  bodies, when :class:`furuta_pin.sim.compiled.FastDynamics` reproduces Pinocchio, and every
+  component with a ``kernel()``: damping, joint friction (LuGre, set-valued Coulomb/Stribeck),
+  the voltage motor) and a controller with a kernel (:mod:`furuta_pin.controllers.kernel`), the
+  whole run, encoders, rate estimator, saturation and delay line included, is one compiled call
+  (:func:`furuta_pin.sim.compiled.run_one`), bit-identical to the per-sample loop below. Sensor
+  noise or a controller without a kernel falls back, per run, to that loop with the compiled
+  sample step; a component without a kernel falls back to Pinocchio, and the reason names it;
 * ``"step"``: the per-sample loop in Python (sensors, the controller called from Python, delay),
-  each sample's RK4 substeps one compiled call;
+  each sample's RK4 substeps, components included, one compiled call
+  (:class:`furuta_pin.sim.compiled.CompiledPlant`);
 * ``"pinocchio"``: the per-sample loop with ``pinocchio.aba`` in the RK4 stages: the reference.
 
 The engine that ran, and why when it is not the one asked for, is logged (logger ``info``)
@@ -415,8 +418,6 @@ class Simulator:
 
     def _run_compiled(self, x0: np.ndarray, meta: dict[str, str]) -> SimLog:
         """The whole run as one compiled call (:func:`furuta_pin.sim.compiled.run_one`; see the module docstring)."""
-        import math as _math
-
         from furuta_pin.controllers.kernel import initial_memory
         from furuta_pin.sim.compiled import CompiledPlant, run_one
 
@@ -432,11 +433,11 @@ class Simulator:
         sens = self.sensors
         sensing = np.zeros(6)
         if sens.counts_per_rev is not None:  # the encoders count from the start pose (Sensor.reset)
-            sensing[:2] = [2.0 * _math.pi / int(c) for c in sens.counts_per_rev]
+            sensing[:2] = [2.0 * math.pi / int(c) for c in sens.counts_per_rev]
             sensing[2:4] = x0[:2]
         sensing[4] = {"exact": 0.0, "backward": 1.0, "filter": 2.0}[sens.velocity]
         if sens.velocity == "filter":
-            sensing[5] = _math.exp(-cfg.ts / sens.filter_tau)
+            sensing[5] = math.exp(-cfg.ts / sens.filter_tau)
         status, rec = run_one(
             CompiledPlant(fast, plant.components),
             kernel,
