@@ -70,6 +70,8 @@ class Kernel:
         restore: called with the final memory after a compiled run, to leave the controller
             in the state a per-sample run would have left it (``None``: stateless).
         name: a label.
+        memory: the initial memory (``None``: :func:`initial_memory`); a law with its own
+            state (an integrator) keeps it after the first :data:`N_MEM` shared slots.
     """
 
     law: Callable[..., float]
@@ -77,6 +79,7 @@ class Kernel:
     modes: tuple[str, str]
     restore: Callable[[np.ndarray], None] | None = field(default=None, compare=False)
     name: str = "kernel"
+    memory: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         prm = np.ascontiguousarray(np.asarray(self.params, dtype=float).reshape(-1))
@@ -85,6 +88,15 @@ class Kernel:
                 f"kernel {self.name!r}: parameters must be numbers (inf allowed), got {prm.tolist()}"
             )
         object.__setattr__(self, "params", prm)
+        if self.memory is not None:
+            mem = np.ascontiguousarray(np.asarray(self.memory, dtype=float).reshape(-1))
+            if mem.size < N_MEM:
+                raise ControllerError(f"kernel {self.name!r}: memory needs >= {N_MEM} slots, got {mem.size}")
+            object.__setattr__(self, "memory", mem)
+
+    def initial(self) -> np.ndarray:
+        """A fresh copy of the kernel's initial memory."""
+        return initial_memory() if self.memory is None else self.memory.copy()
 
 
 @njit

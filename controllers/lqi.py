@@ -26,11 +26,29 @@ import math
 import numpy as np
 
 from furuta_pin.controllers.base import Controller, wrap_angle
+from furuta_pin.controllers.kernel import N_MEM, Kernel, initial_memory, njit
 from furuta_pin.errors import ControllerError, DesignError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.model.linear import UPRIGHT, check_controllable, discretise_cost, dlqr_gain, linearise, zoh
 
-__all__ = ["LQI", "augmented_continuous", "augmented_discrete", "lqi_gain"]
+__all__ = ["LQI", "augmented_continuous", "augmented_discrete", "lqi_gain", "lqi_law"]
+
+
+@njit
+def lqi_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float) -> float:
+    """``u = -K e - k_i xi``, then ``xi += ts e_arm``; ``prm = (K, k_i, ts, x_ref)``, ``xi = mem[N_MEM]``.
+
+    The pendulum error is wrapped to [-pi, pi) (:func:`.base.wrap_angle`); the integrator is the
+    kernel's own memory slot after the shared ones (:mod:`.kernel`).
+    """
+    e0 = a - prm[6]
+    e1 = (p - prm[7] + math.pi) % (2.0 * math.pi) - math.pi
+    e2 = va - prm[8]
+    e3 = vp - prm[9]
+    u = -(prm[0] * e0 + prm[1] * e1 + prm[2] * e2 + prm[3] * e3) - prm[4] * mem[N_MEM]
+    mem[N_MEM] += prm[5] * e0
+    return u
+
 
 logger = logging.getLogger(__name__)
 
@@ -152,9 +170,20 @@ class LQI(Controller):
         out: np.ndarray = e
         return out
 
+    def _params(self) -> np.ndarray:
+        return np.concatenate((self.K, [self.ki, self.ts], self.x_ref))
+
+    def kernel(self) -> Kernel:
+        """The law as a compiled kernel (:func:`lqi_law`), its integrator in the memory (restored after a run)."""
+        mem = np.append(initial_memory(), self.xi)
+        return Kernel(lqi_law, self._params(), (self.name, self.name), self._restore, self.name, mem)
+
+    def _restore(self, mem: np.ndarray) -> None:
+        self.xi = float(mem[N_MEM])
+
     def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque ``-K e - k_i xi`` [N m]; then the integrator advances by ``ts e_arm``."""
-        e = self.error(x)
-        u = float(-self.K @ e - self.ki * self.xi)
-        self.xi += self.ts * float(e[0])
+        """Arm torque ``-K e - k_i xi`` [N m]; then the integrator advances by ``ts e_arm`` (:func:`lqi_law`)."""
+        mem = np.append(initial_memory(), self.xi)
+        u = float(lqi_law(self._params(), mem, t, float(x[0]), float(x[1]), float(x[2]), float(x[3])))
+        self.xi = float(mem[N_MEM])
         return u

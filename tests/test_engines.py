@@ -326,3 +326,24 @@ def test_whole_run_compiles_with_encoders_delay_and_friction(rig):
     counts = (fast.x_meas[:, :2] - fast.x_meas[0, :2]) / res
     assert np.abs(counts - np.round(counts)).max() <= 1e-6  # whole encoder counts
     assert np.abs(fast.x[-1] - fast.x[0]).max() > 1e-3  # the loop moved the state
+
+
+def test_lqi_kernel_keeps_its_integrator_like_the_per_sample_law():
+    """LQI compiled (its integrator in the kernel memory) equals Pinocchio per sample to 1e-10, final xi included."""
+    from furuta_pin.controllers.lqi import LQI
+
+    model = load_model("kasahara")
+    ts = model.rig.ts
+    cfg = SimConfig(ts=ts, duration=1.5, substep=1e-3, saturation=model.rig.torque_limit or math.inf)
+    x0 = [0.3, 0.1, 0.0, 0.0]  # an arm offset the integrator must remove
+    out = {}
+    for engine in ENGINES:
+        ctl = LQI.from_model(model, np.diag([10.0, 10.0, 0.1, 0.1, 20.0]), 1.0, ts)
+        log = Simulator(model, ctl, replace(cfg, engine=engine)).run(x0)
+        out[engine] = (log, ctl.xi)
+    (a, xa), (b, xb) = out["compiled"], out["pinocchio"]
+    assert a.meta["engine"] == "compiled"
+    assert np.abs(a.x - b.x).max() <= 1e-10 and abs(xa - xb) <= 1e-10
+    # the integrator is the sum of ts * arm error over the samples the law saw (the last one included)
+    assert xb == pytest.approx(ts * float(np.sum(b.x[:, 0])), rel=1e-12)
+    assert abs(xa) > 1e-3

@@ -278,14 +278,18 @@ def _rk4(
 
 
 def _step(c: np.ndarray, level: bool, x: np.ndarray, u: float, h: float, n: int, out: np.ndarray) -> None:
-    """``n`` RK4 steps of one state (the simulator's sample)."""
-    a, p, va, vp = x[0], x[1], x[2], x[3]
+    """``n`` RK4 steps of one state (the simulator's sample): :func:`_rk4_plant` without components.
+
+    The scalar path calls the acceleration (:func:`_acc` compiled once, not inlined into four
+    stages as the vectorised block loop needs), which keeps its cold compilation short.
+    """
+    S = x.copy()
+    codes = np.zeros(0, dtype=np.int64)
+    P = np.zeros((0, 1))
     for _ in range(n):
-        a, p, va, vp = _rk4_one(c, level, a, p, va, vp, u, h)
-    out[0] = a
-    out[1] = p
-    out[2] = va
-    out[3] = vp
+        _rk4_plant(c, level, codes, P, codes, S, False, u, h)
+    for q in range(4):
+        out[q] = S[q]
 
 
 def _acc_batch(c: np.ndarray, level: bool, X: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
@@ -633,9 +637,6 @@ def _run_one(
 _InertiaScalar = Callable[[np.ndarray, float, float], tuple[float, float, float, float]]
 _inertia_terms_nb: _InertiaScalar
 _acc_one: Callable[[np.ndarray, bool, float, float, float, float, float, float], tuple[float, float]]
-_rk4_one: Callable[
-    [np.ndarray, bool, float, float, float, float, float, float], tuple[float, float, float, float]
-]
 _prange: type[range]
 if has_numba():
     # cast: the dispatcher of the generic (scalar or array) function, used on scalars here
@@ -643,7 +644,6 @@ if has_numba():
     sincos = _nb.njit(cache=True, inline="always")(sincos)
     _acc_one = _nb.njit(cache=True)(_acc)  # called, for the scalar paths (shorter compilation)
     _acc = _nb.njit(cache=True, inline="always")(_acc)  # inlined: the block loop vectorises
-    _rk4_one = _nb.njit(cache=True)(_rk4)
     _rk4 = _nb.njit(cache=True, inline="always")(_rk4)
     _good = _nb.njit(cache=True, inline="always")(_good)
     _step = _nb.njit(cache=True)(_step)
@@ -656,7 +656,7 @@ if has_numba():
 else:  # pragma: no cover - depends on the environment
     _prange = range
     _inertia_terms_nb = _inertia_terms
-    _acc_one, _rk4_one = _acc, _rk4
+    _acc_one = _acc
 
 _COMPILED_ROLLOUT: list[Callable[..., None]] = []
 
@@ -1099,8 +1099,6 @@ def rollout(
         ControllerError: the controller has no kernel; with ``on_error="raise"``, its law returned a
             non-finite torque (the (15.10) denominator at or below zero).
     """
-    from furuta_pin.controllers.kernel import initial_memory
-
     kernel = policy_from_controller(controller)
     X0, substep = _check_rollout_args(X0, ts, duration, substep, saturation)
     if on_error not in ("raise", "report"):
@@ -1112,7 +1110,7 @@ def rollout(
         raise SimulationError(f"rollout 'record_every' must be a whole number >= 1, got {record_every!r}")
     ks = np.unique(np.append(np.arange(0, n + 1, every), n))  # the recorded samples, the last one always
     N, R = X0.shape[0], ks.size
-    mem0 = initial_memory() if memory is None else np.asarray(memory, dtype=float)
+    mem0 = kernel.initial() if memory is None else np.asarray(memory, dtype=float)
     MEM = np.ascontiguousarray(np.broadcast_to(mem0, (N, mem0.shape[-1])), dtype=float).copy()
     traj = np.empty((N, R, 4))
     U, CMD, MODE = np.empty((N, R)), np.empty((N, R)), np.empty((N, R))

@@ -418,7 +418,6 @@ class Simulator:
 
     def _run_compiled(self, x0: np.ndarray, meta: dict[str, str]) -> SimLog:
         """The whole run as one compiled call (:func:`furuta_pin.sim.compiled.run_one`; see the module docstring)."""
-        from furuta_pin.controllers.kernel import initial_memory
         from furuta_pin.sim.compiled import CompiledPlant, run_one
 
         plant = self.plant
@@ -442,7 +441,7 @@ class Simulator:
             CompiledPlant(fast, plant.components),
             kernel,
             s0,
-            initial_memory(),
+            kernel.initial(),
             ts=cfg.ts,
             n_samples=cfg.n_samples,
             n_sub=cfg.n_substeps,
