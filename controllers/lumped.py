@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -41,6 +42,7 @@ __all__ = [
     "POT_INDEX",
     "LumpedCoefficients",
     "fit_lumped",
+    "inertia_terms",
     "mass_and_gravity",
     "model_block",
     "model_terms",
@@ -136,6 +138,23 @@ def fit_lumped(model: FurutaModel) -> LumpedCoefficients:
     )
 
 
+_Num = TypeVar("_Num", float, np.ndarray)
+
+
+def inertia_terms(c: np.ndarray, sp: _Num, cp: _Num) -> tuple[_Num, _Num, _Num, _Num]:
+    """``(M11, dM11/dp, M12, dM12/dp)`` of the coefficients ``c`` from ``sin p``, ``cos p`` (scalars or arrays)."""
+    s2 = 2.0 * sp * cp
+    c2 = cp * cp - sp * sp
+    m11 = c[0] + c[1] * cp + c[2] * sp + c[3] * c2 + c[4] * s2
+    dm11 = -c[1] * sp + c[2] * cp - 2.0 * c[3] * s2 + 2.0 * c[4] * c2
+    m12 = c[5] + c[6] * cp + c[7] * sp
+    dm12 = -c[6] * sp + c[7] * cp
+    return m11, dm11, m12, dm12
+
+
+_inertia_scalar = njit(inertia_terms)
+
+
 @njit
 def model_terms(
     prm: np.ndarray, a: float, p: float, va: float, vp: float
@@ -147,12 +166,7 @@ def model_terms(
     momentum (Acosta (2.20)).
     """
     sp, cp = math.sin(p), math.cos(p)
-    s2 = 2.0 * sp * cp
-    c2 = cp * cp - sp * sp
-    m11 = prm[0] + prm[1] * cp + prm[2] * sp + prm[3] * c2 + prm[4] * s2
-    dm11 = -prm[1] * sp + prm[2] * cp - 2.0 * prm[3] * s2 + 2.0 * prm[4] * c2
-    m12 = prm[5] + prm[6] * cp + prm[7] * sp
-    dm12 = -prm[6] * sp + prm[7] * cp
+    m11, dm11, m12, dm12 = _inertia_scalar(prm, sp, cp)
     m22 = prm[8]
     pot = prm[9] * cp + prm[10] * sp
     gp = -prm[9] * sp + prm[10] * cp

@@ -94,6 +94,8 @@ NOT_RUN = {
     "python bench/identify.py": "two timed identifications; 88 s even at its smallest lengths (8 s, 9 s) on 2 busy"
     " cores; the pipeline it times runs here through python -m furuta_pin.identify LOG.csv",
     "python scripts/reproduce_friction.py": "the limit-cycle simulations; 88 s even at its shortest --duration (21 s)",
+    "python bench/compile.py": "compiles every kernel into an empty numba cache, in fresh processes (about a minute"
+    " per scenario on 2 busy cores); the kernels it compiles run in tests/test_engines.py",
 }
 # The benchmarks, with the same code path on tiny sizes (their figures are not checked here).
 SMALLER = {

@@ -61,7 +61,7 @@ import math
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, TypeVar, cast
+from typing import Literal, cast
 
 import numpy as np
 
@@ -71,6 +71,7 @@ from furuta_pin.controllers.lumped import (
     POT_INDEX,
     LumpedCoefficients,
     fit_lumped,
+    inertia_terms,
     mass_and_gravity,
 )
 from furuta_pin.errors import ControllerError, SimulationError
@@ -150,18 +151,7 @@ def identify(model: FurutaModel) -> LumpedCoefficients:
 
 
 # ------------------------------------------------------------------ numpy kernels
-_Num = TypeVar("_Num", float, np.ndarray)
-
-
-def _inertia_terms(c: np.ndarray, sp: _Num, cp: _Num) -> tuple[_Num, _Num, _Num, _Num]:
-    """``(M11, dM11/dp, M12, dM12/dp)`` from ``sin p``, ``cos p`` (scalars or arrays; one formula)."""
-    s2 = 2.0 * sp * cp
-    c2 = cp * cp - sp * sp
-    m11 = c[0] + c[1] * cp + c[2] * sp + c[3] * c2 + c[4] * s2
-    dm11 = -c[1] * sp + c[2] * cp - 2.0 * c[3] * s2 + 2.0 * c[4] * c2
-    m12 = c[5] + c[6] * cp + c[7] * sp
-    dm12 = -c[6] * sp + c[7] * cp
-    return m11, dm11, m12, dm12
+_inertia_terms = inertia_terms  # one formula (:func:`furuta_pin.controllers.lumped.inertia_terms`)
 
 
 def _np_terms(c: np.ndarray, a: np.ndarray, p: np.ndarray, level: bool) -> tuple[np.ndarray, ...]:

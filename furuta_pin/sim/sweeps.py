@@ -44,6 +44,7 @@ The catch probability comes with its Wilson score interval (:func:`wilson_interv
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import math
 from collections.abc import Callable, Iterator, Sequence
@@ -655,35 +656,9 @@ class MonteCarloResult:
         )
 
 
-def _montecarlo_chunk(
-    nominal: Rig,
-    rigs: list[Rig],
-    factory: Callable[[FurutaModel], Controller],
-    x0: np.ndarray,
-    config: SimConfig,
-    sensors: SensorConfig,
-    window: float,
-    pin: bool,
-) -> Outcome:
-    n = len(rigs)
-    ok, status, msgs = np.zeros(n, bool), np.zeros(n, np.int8), [""] * n
-    with _one_numba_thread(pin):
-        try:
-            ctl = factory(load_model(nominal))  # designed once, on the nominal rig
-        except Exception as exc:  # noqa: BLE001 - reported for every sample of the chunk
-            return ok, np.ones(n, np.int8), [_describe(exc)] * n
-        for i, rig in enumerate(rigs):
-            try:
-                log = Simulator(load_model(rig), ctl, config, sensors).run(x0)
-            except SimulationError as exc:
-                if not str(exc).startswith(DIVERGED):
-                    status[i], msgs[i] = 1, _describe(exc)
-                continue  # a diverged loop is a failure (caught stays False), not an error
-            except Exception as exc:  # noqa: BLE001 - reported with its state and rig
-                status[i], msgs[i] = 1, _describe(exc)
-                continue
-            ok[i] = is_balanced(log.t, log.x, window)
-    return ok, status, msgs
+def _rig_plant(rig: Rig) -> Plant:
+    """The plant of a drawn rig: its rigid-body model (a picklable builder of :func:`monte_carlo`)."""
+    return Plant(load_model(rig))
 
 
 def monte_carlo(
@@ -710,26 +685,12 @@ def monte_carlo(
         SimulationError: bad draws (see :func:`draw_rigs`) or execution settings.
     """
     rigs, factors = draw_rigs(rig, rel_std, n, seed)
-    x = np.asarray(x0, dtype=float).reshape(4)
-    sens = sensors or SensorConfig.exact()
-    if scheduler is None:
-        scheduler = "serial" if n_jobs == 1 else "loky"
-    with executor(scheduler, n_jobs, address) as workers:
-        chunks = plan_chunks(n, workers)
-        args = [(rig, rigs[c], factory, x, config, sens, window, scheduler != "serial") for c in chunks]
-        parts = _parallel_map(_montecarlo_chunk, args, progress, "Monte Carlo", n)
-    caught = np.concatenate([p[0] for p in parts])
-    status = np.concatenate([p[1] for p in parts])
-    msgs = [m for p in parts for m in p[2]]
-    errors = tuple(
-        TaskError(
-            int(i),
-            tuple(float(v) for v in x),  # type: ignore[arg-type]  # a state has 4 entries
-            f"rig factors {dict(zip(rel_std, factors[i].round(6).tolist()))}: {msgs[i]}",
-        )
-        for i in np.flatnonzero(status)
-    )
-    return MonteCarloResult(tuple(rel_std), factors, caught, status, errors, confidence)
+    builders = [functools.partial(_rig_plant, r) for r in rigs]
+    return monte_carlo_plants(
+        load_model(rig), factory, builders, tuple(rel_std), factors, x0, config, sensors,
+        n_jobs=n_jobs, window=window, progress=progress, scheduler=scheduler, address=address,
+        confidence=confidence, quantity="factor",
+    )  # fmt: skip
 
 
 def _plants_chunk(
@@ -778,12 +739,14 @@ def monte_carlo_plants(
     scheduler: Scheduler | None = None,
     address: str | None = None,
     confidence: float = 0.95,
+    quantity: str = "value",
 ) -> MonteCarloResult:
     """The catch probability of ``factory``'s controller (designed on ``nominal``) over drawn plants.
 
     Each builder (a picklable zero-argument callable, run in the worker) returns one drawn
-    :class:`Plant`; ``names`` and ``values`` (n, len(names)) describe the draws and are reported
-    as the result's ``factors`` with ``quantity = "value"``.
+    :class:`Plant`; ``names`` and ``values`` (n, len(names)) describe the draws (``quantity``:
+    ``"value"`` drawn values, ``"factor"`` multiplicative factors) and are reported as the
+    result's ``factors``.
 
     Raises:
         SimulationError: no builders, ``values`` of the wrong shape, or bad execution settings.
@@ -808,12 +771,13 @@ def monte_carlo_plants(
     caught = np.concatenate([p[0] for p in parts])
     status = np.concatenate([p[1] for p in parts])
     msgs = [m for p in parts for m in p[2]]
+    label, digits = ("rig factors", 6) if quantity == "factor" else ("draw", 10)
     errors = tuple(
         TaskError(
             int(i),
             tuple(float(v) for v in x),  # type: ignore[arg-type]  # a state has 4 entries
-            f"draw {dict(zip(names, vals[i].round(10).tolist()))}: {msgs[i]}",
+            f"{label} {dict(zip(names, vals[i].round(digits).tolist()))}: {msgs[i]}",
         )
         for i in np.flatnonzero(status)
     )
-    return MonteCarloResult(tuple(names), vals, caught, status, errors, confidence, quantity="value")
+    return MonteCarloResult(tuple(names), vals, caught, status, errors, confidence, quantity=quantity)
