@@ -156,9 +156,10 @@ def test_fallbacks_are_per_run_and_say_why(caplog):
             log = sim.run(x0)
         assert log.meta["engine"] == engine
         if why is None:
-            assert "engine" not in caplog.text
+            assert "engine" not in caplog.text and "engine_reason" not in log.meta
         else:
             assert why in caplog.text and f"engine {engine}" in caplog.text
+            assert why in log.meta["engine_reason"]
 
 
 def test_engine_field_is_validated():

@@ -55,7 +55,7 @@ rounding (``tests/test_engines.py`` checks 1e-10):
 * ``"pinocchio"``: the per-sample loop with ``pinocchio.aba`` in the RK4 stages: the reference.
 
 The engine that ran, and why when it is not the one asked for, is logged (logger ``info``)
-and kept in ``SimLog.meta["engine"]``.
+and kept in ``SimLog.meta["engine"]`` and ``SimLog.meta["engine_reason"]``.
 """
 
 from __future__ import annotations
@@ -329,6 +329,8 @@ class Simulator:
         if why:
             logger.info("engine %s (%s asked for: %s)", engine, cfg.engine, why)
         meta = {**(meta or {}), "engine": engine}
+        if why:
+            meta["engine_reason"] = why  # which part (component, controller, noise) forced the fallback
         if engine == "compiled":
             return self._run_compiled(x0, meta)
         compiled = engine == "step"
