@@ -95,7 +95,8 @@ def friction_params(
 @njit
 def _side(prm: np.ndarray, k: int, v: float) -> float:
     """The (+) entry of the pair at ``k`` for ``v >= 0``, else the (-) one."""
-    return prm[k] if v >= 0.0 else prm[k + 1]
+    out: float = prm[k] if v >= 0.0 else prm[k + 1]
+    return out
 
 
 @njit
