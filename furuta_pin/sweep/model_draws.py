@@ -217,7 +217,7 @@ def draw_models(folder: str | Path, n: int, seed: int = 0) -> ModelDraws:
             row += [float(b) for b, s in zip(beta, se_beta) if s > 0]
         values[i] = row
         draws.append(Draw(pi, tuple(tuple(p.items()) for p in params)))
-    return ModelDraws(str(saved.folder), tuple(names), values, tuple(draws), inertia, redrawn)
+    return ModelDraws(str(saved.folder.resolve()), tuple(names), values, tuple(draws), inertia, redrawn)
 
 
 def _stderr_of(saved: SavedModel, k: int) -> dict[str, object]:
