@@ -267,19 +267,28 @@ def _rk4(
     )
 
 
-def _step(c: np.ndarray, level: bool, x: np.ndarray, u: float, h: float, n: int, out: np.ndarray) -> None:
+def _step(
+    c: np.ndarray,
+    level: bool,
+    x: np.ndarray,
+    u: float,
+    h: float,
+    n: int,
+    out: np.ndarray,
+    codes: np.ndarray,
+    P: np.ndarray,
+) -> None:
     """``n`` RK4 steps of one state (the simulator's sample): :func:`_rk4_plant` without components.
 
-    The scalar path calls the acceleration (:func:`_acc` compiled once, not inlined into four
-    stages as the vectorised block loop needs), which keeps its cold compilation short.
+    ``codes`` and ``P`` are the empty component tables (allocated once by the caller), and the
+    state is integrated in ``out``: the call allocates nothing. The scalar path calls the
+    acceleration (:func:`_acc` compiled once, not inlined into four stages as the vectorised
+    block loop needs), which keeps its cold compilation short.
     """
-    S = x.copy()
-    codes = np.zeros(0, dtype=np.int64)
-    P = np.zeros((0, 1))
-    for _ in range(n):
-        _rk4_plant(c, level, codes, P, codes, S, False, u, h)
     for q in range(4):
-        out[q] = S[q]
+        out[q] = x[q]
+    for _ in range(n):
+        _rk4_plant(c, level, codes, P, codes, out, False, u, h)
 
 
 def _acc_batch(c: np.ndarray, level: bool, X: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
@@ -849,7 +858,7 @@ class FastDynamics:
             raise SimulationError(f"state x must have 4 entries, got shape {x.shape}")
         if self.backend == "numba":
             out = np.empty(4)
-            _step(self._c, self._level, x, float(tau_arm), float(h), int(n), out)
+            _step(self._c, self._level, x, float(tau_arm), float(h), int(n), out, _NO_CODES, _NO_TABLE)
             return out
         X = x.reshape(1, 4)
         for _ in range(int(n)):
@@ -946,6 +955,9 @@ def missing_kernel(components: tuple[PlantComponent, ...]) -> PlantComponent | N
     """The first component without a compiled kernel (the one that makes a run fall back), or ``None``."""
     return next((c for c in components if _component_kernel(c) is None), None)
 
+
+_NO_CODES = np.zeros(0, dtype=np.int64)  # the empty component tables of the sample step (never written)
+_NO_TABLE = np.zeros((0, 1))
 
 _CACHE: weakref.WeakKeyDictionary[FurutaModel, FastDynamics] = weakref.WeakKeyDictionary()
 
