@@ -4,7 +4,7 @@ A controller that can be compiled states its law once, as a pure function
 
     law(prm, mem, t, theta_arm, theta_pend, dtheta_arm, dtheta_pend) -> u
 
-decorated with :func:`njit` (numba when installed, else the plain Python function),
+decorated with :func:`njit` (:mod:`furuta_pin.jit`: numba when installed, else the plain Python function),
 with ``prm`` a float vector of its parameters and ``mem`` a float vector of its
 memory (the supervisor's mode, upright target and catch time). The controller's
 ``__call__`` calls that function on one measured state; the batched rollouts of
@@ -27,12 +27,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from types import ModuleType
-from typing import Any, TypeVar, cast
 
 import numpy as np
 
 from furuta_pin.errors import ControllerError
+from furuta_pin.jit import has_numba, njit
 
 __all__ = [
     "MEM_ARM_TARGET",
@@ -51,30 +50,6 @@ __all__ = [
 
 MEM_MODE, MEM_TARGET, MEM_T_CATCH, MEM_ARM_TARGET = 0, 1, 2, 3
 N_MEM = 4
-
-_nb: ModuleType | None
-try:  # numba is a core dependency; without it the kernels run as plain Python (same arithmetic).
-    import numba as _nb
-
-    _HAS_NUMBA = True
-except ImportError:  # pragma: no cover - depends on the environment
-    _nb = None
-    _HAS_NUMBA = False
-
-
-def has_numba() -> bool:
-    """Whether the kernels are compiled (numba installed)."""
-    return _HAS_NUMBA
-
-
-_F = TypeVar("_F", bound=Callable[..., Any])
-
-
-def njit(fn: _F) -> _F:
-    """Compile a kernel with numba (``cache=True``, no fast-math), or return it unchanged without numba."""
-    if not _HAS_NUMBA or _nb is None:  # pragma: no cover - depends on the environment
-        return fn
-    return cast(_F, _nb.njit(cache=True)(fn))  # the compiled dispatcher has the function's signature
 
 
 def initial_memory() -> np.ndarray:
@@ -95,6 +70,8 @@ class Kernel:
         restore: called with the final memory after a compiled run, to leave the controller
             in the state a per-sample run would have left it (``None``: stateless).
         name: a label.
+        memory: the initial memory (``None``: :func:`initial_memory`); a law with its own
+            state (an integrator) keeps it after the first :data:`N_MEM` shared slots.
     """
 
     law: Callable[..., float]
@@ -102,6 +79,7 @@ class Kernel:
     modes: tuple[str, str]
     restore: Callable[[np.ndarray], None] | None = field(default=None, compare=False)
     name: str = "kernel"
+    memory: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         prm = np.ascontiguousarray(np.asarray(self.params, dtype=float).reshape(-1))
@@ -110,6 +88,15 @@ class Kernel:
                 f"kernel {self.name!r}: parameters must be numbers (inf allowed), got {prm.tolist()}"
             )
         object.__setattr__(self, "params", prm)
+        if self.memory is not None:
+            mem = np.ascontiguousarray(np.asarray(self.memory, dtype=float).reshape(-1))
+            if mem.size < N_MEM:
+                raise ControllerError(f"kernel {self.name!r}: memory needs >= {N_MEM} slots, got {mem.size}")
+            object.__setattr__(self, "memory", mem)
+
+    def initial(self) -> np.ndarray:
+        """A fresh copy of the kernel's initial memory."""
+        return initial_memory() if self.memory is None else self.memory.copy()
 
 
 @njit

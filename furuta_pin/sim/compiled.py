@@ -61,13 +61,35 @@ import math
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, TypeVar, cast
+from typing import Literal, cast
 
 import numpy as np
 
 from furuta_pin.controllers.kernel import MEM_MODE, MEM_T_CATCH, Kernel, has_numba, kernel_of
+from furuta_pin.controllers.lumped import (
+    EXACT_TOL,
+    POT_INDEX,
+    LumpedCoefficients,
+    fit_lumped,
+    inertia_terms,
+    mass_and_gravity,
+)
 from furuta_pin.errors import ControllerError, SimulationError
 from furuta_pin.model.dynamics import FurutaModel
+from furuta_pin.plant.base import (
+    COMPONENT_DAMPING,
+    COMPONENT_FRICTION,
+    COMPONENT_VOLTAGE_MOTOR,
+    ComponentKernel,
+    PlantComponent,
+)
+from furuta_pin.plant.friction import (
+    friction_applied,
+    friction_predict,
+    friction_z_step,
+    joint_inverse_inertia,
+)
+from furuta_pin.plant.motor import armature_mean, armature_step
 from furuta_pin.validate import require_number
 
 __all__ = [
@@ -79,10 +101,13 @@ __all__ = [
     "STATUS_STATE",
     "STATUS_TORQUE",
     "BatchResult",
+    "CompiledPlant",
     "FastDynamics",
     "LumpedCoefficients",
     "has_numba",
     "identify",
+    "missing_kernel",
+    "run_one",
     "policy_from_controller",
     "rollout",
     "sincos",
@@ -92,9 +117,6 @@ logger = logging.getLogger(__name__)
 
 Backend = Literal["auto", "numba", "numpy", "pinocchio"]
 OnError = Literal["raise", "report"]
-
-EXACT_TOL = 1e-11
-"""Largest relative error of the identified closed form against Pinocchio for it to be used."""
 
 BLOCK = 64
 """States per block of the batched loop (the structure-of-arrays width)."""
@@ -116,84 +138,7 @@ if has_numba():
 
 
 # ------------------------------------------------------------------ coefficients
-@dataclass(frozen=True)
-class LumpedCoefficients:
-    """The lumped dynamic coefficients of a two-joint Furuta model (see the module docstring).
-
-    Attributes:
-        m11: ``(a0, a1, a2, a3, a4)`` of ``M11 = a0 + a1 cos p + a2 sin p + a3 cos 2p + a4 sin 2p`` [kg m^2].
-        m12: ``(b0, b1, b2)`` of ``M12 = b0 + b1 cos p + b2 sin p`` [kg m^2].
-        m22: ``M22`` [kg m^2].
-        pot: the 8 coefficients of ``V(a, p) = sum_ij v_ij f_i(a) h_j(p)`` with
-            ``f = (1, cos a, sin a)``, ``h = (1, cos p, sin p)``, in the order
-            ``(0,1), (0,2), (1,0), (1,1), (1,2), (2,0), (2,1), (2,2)`` [J] (constant dropped).
-        level: the arm-angle terms of ``V`` are zero (the base is level).
-    """
-
-    m11: tuple[float, float, float, float, float]  # [kg m^2]
-    m12: tuple[float, float, float]  # [kg m^2]
-    m22: float  # [kg m^2]
-    pot: tuple[float, float, float, float, float, float, float, float]  # [J]
-    level: bool
-
-    def as_array(self) -> np.ndarray:
-        """All coefficients in one vector ``(m11, m12, m22, pot)``, length 17 (the kernels' layout)."""
-        return np.array((*self.m11, *self.m12, self.m22, *self.pot), dtype=float)
-
-
-_POT_INDEX = ((0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2))
-
-
-def _trig_basis(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(1, cos, sin)`` and its derivative, each (N, 3)."""
-    c, s = np.cos(theta), np.sin(theta)
-    one, zero = np.ones_like(theta), np.zeros_like(theta)
-    return np.stack((one, c, s), axis=1), np.stack((zero, -s, c), axis=1)
-
-
-def _pin_terms(model: FurutaModel, a: float, p: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pinocchio's ``M(q)`` (CRBA) and ``g(q)`` through the model's API."""
-    q = np.array((a, p))
-    return np.array(model.mass_matrix(q)), np.array(model.gravity(q))
-
-
-def _fit(model: FurutaModel) -> LumpedCoefficients:
-    """Least-squares fit of the lumped coefficients on a grid of Pinocchio evaluations."""
-    n = 16
-    grid = TWO_PI * np.arange(n) / n
-    arm = np.linspace(-2.9, 3.1, n)  # any arm angles: M must not depend on them (checked later)
-    Ms = np.array([_pin_terms(model, float(a), float(p))[0] for a, p in zip(arm, grid)])
-    c1, s1, c2, s2 = np.cos(grid), np.sin(grid), np.cos(2 * grid), np.sin(2 * grid)
-    B11 = np.column_stack((np.ones(n), c1, s1, c2, s2))
-    B12 = np.column_stack((np.ones(n), c1, s1))
-    m11 = np.linalg.lstsq(B11, Ms[:, 0, 0], rcond=None)[0]
-    m12 = np.linalg.lstsq(B12, Ms[:, 0, 1], rcond=None)[0]
-    m22 = float(np.mean(Ms[:, 1, 1]))
-    # Gravity: g = dV/dq on a 6 x 6 grid of (a, p).
-    mesh_a, mesh_p = np.meshgrid(TWO_PI * np.arange(6) / 6 + 0.1, TWO_PI * np.arange(6) / 6 + 0.2)
-    ga, gp = mesh_a.ravel(), mesh_p.ravel()
-    G = np.array([_pin_terms(model, float(a), float(p))[1] for a, p in zip(ga, gp)])
-    fa, dfa = _trig_basis(ga)
-    hp, dhp = _trig_basis(gp)
-    rows_a = np.column_stack([dfa[:, i] * hp[:, j] for i, j in _POT_INDEX])
-    rows_p = np.column_stack([fa[:, i] * dhp[:, j] for i, j in _POT_INDEX])
-    pot = np.linalg.lstsq(np.vstack((rows_a, rows_p)), np.concatenate((G[:, 0], G[:, 1])), rcond=None)[0]
-    scale_m = float(np.abs(Ms).max())
-    scale_g = float(np.abs(pot).max()) or 1.0
-
-    def clean(values: np.ndarray, scale: float) -> np.ndarray:
-        # Terms that are zero up to rounding are set to zero (their removal is checked below).
-        return np.where(np.abs(values) <= 1e-14 * scale, 0.0, values)
-
-    m11, m12, pot = clean(m11, scale_m), clean(m12, scale_m), clean(pot, scale_g)
-    level = bool(np.all(pot[2:] == 0.0))
-    return LumpedCoefficients(
-        m11=tuple(float(v) for v in m11),  # type: ignore[arg-type]  # lstsq gives 5 coefficients
-        m12=tuple(float(v) for v in m12),  # type: ignore[arg-type]  # lstsq gives 3 coefficients
-        m22=m22,
-        pot=tuple(float(v) for v in pot),  # type: ignore[arg-type]  # lstsq gives 8 coefficients
-        level=level,
-    )
+_fit = fit_lumped  # the one fit (:mod:`furuta_pin.controllers.lumped`), looked up here at each use
 
 
 def identify(model: FurutaModel) -> LumpedCoefficients:
@@ -206,18 +151,7 @@ def identify(model: FurutaModel) -> LumpedCoefficients:
 
 
 # ------------------------------------------------------------------ numpy kernels
-_Num = TypeVar("_Num", float, np.ndarray)
-
-
-def _inertia_terms(c: np.ndarray, sp: _Num, cp: _Num) -> tuple[_Num, _Num, _Num, _Num]:
-    """``(M11, dM11/dp, M12, dM12/dp)`` from ``sin p``, ``cos p`` (scalars or arrays; one formula)."""
-    s2 = 2.0 * sp * cp
-    c2 = cp * cp - sp * sp
-    m11 = c[0] + c[1] * cp + c[2] * sp + c[3] * c2 + c[4] * s2
-    dm11 = -c[1] * sp + c[2] * cp - 2.0 * c[3] * s2 + 2.0 * c[4] * c2
-    m12 = c[5] + c[6] * cp + c[7] * sp
-    dm12 = -c[6] * sp + c[7] * cp
-    return m11, dm11, m12, dm12
+_inertia_terms = inertia_terms  # one formula (:func:`furuta_pin.controllers.lumped.inertia_terms`)
 
 
 def _np_terms(c: np.ndarray, a: np.ndarray, p: np.ndarray, level: bool) -> tuple[np.ndarray, ...]:
@@ -284,9 +218,9 @@ def sincos(x: float) -> tuple[float, float]:
 
 
 def _acc(
-    c: np.ndarray, level: bool, a: float, p: float, va: float, vp: float, tau_a: float
+    c: np.ndarray, level: bool, a: float, p: float, va: float, vp: float, tau_a: float, tau_p: float
 ) -> tuple[float, float]:
-    """Joint accelerations of one state under the arm torque (the explicit 2x2 solve)."""
+    """Joint accelerations of one state under the joint torques (the explicit 2x2 solve)."""
     sp, cp = sincos(p)
     m11, dm11, m12, dm12 = _inertia_terms_nb(c, sp, cp)
     m22 = c[8]
@@ -300,7 +234,7 @@ def _acc(
         ga = -sa * ka + ca * ks
         gp = -c[9] * sp + c[10] * cp + ca * (-c[12] * sp + c[13] * cp) + sa * (-c[15] * sp + c[16] * cp)
     r1 = tau_a - (dm11 * va * vp + dm12 * vp * vp) - ga
-    r2 = 0.5 * dm11 * va * va - gp
+    r2 = tau_p + 0.5 * dm11 * va * va - gp
     inv = 1.0 / (m11 * m22 - m12 * m12)
     return (m22 * r1 - m12 * r2) * inv, (m11 * r2 - m12 * r1) * inv
 
@@ -309,22 +243,22 @@ def _rk4(
     c: np.ndarray, level: bool, a: float, p: float, va: float, vp: float, u: float, h: float
 ) -> tuple[float, float, float, float]:
     """One classical RK4 step of length ``h`` under the held torque ``u``."""
-    k1a, k1p = _acc(c, level, a, p, va, vp, u)
+    k1a, k1p = _acc(c, level, a, p, va, vp, u, 0.0)
     a2 = a + 0.5 * h * va
     p2 = p + 0.5 * h * vp
     va2 = va + 0.5 * h * k1a
     vp2 = vp + 0.5 * h * k1p
-    k2a, k2p = _acc(c, level, a2, p2, va2, vp2, u)
+    k2a, k2p = _acc(c, level, a2, p2, va2, vp2, u, 0.0)
     a3 = a + 0.5 * h * va2
     p3 = p + 0.5 * h * vp2
     va3 = va + 0.5 * h * k2a
     vp3 = vp + 0.5 * h * k2p
-    k3a, k3p = _acc(c, level, a3, p3, va3, vp3, u)
+    k3a, k3p = _acc(c, level, a3, p3, va3, vp3, u, 0.0)
     a4 = a + h * va3
     p4 = p + h * vp3
     va4 = va + h * k3a
     vp4 = vp + h * k3p
-    k4a, k4p = _acc(c, level, a4, p4, va4, vp4, u)
+    k4a, k4p = _acc(c, level, a4, p4, va4, vp4, u, 0.0)
     return (
         a + (h / 6.0) * (va + 2.0 * va2 + 2.0 * va3 + va4),
         p + (h / 6.0) * (vp + 2.0 * vp2 + 2.0 * vp3 + vp4),
@@ -333,20 +267,33 @@ def _rk4(
     )
 
 
-def _step(c: np.ndarray, level: bool, x: np.ndarray, u: float, h: float, n: int, out: np.ndarray) -> None:
-    """``n`` RK4 steps of one state (the simulator's sample)."""
-    a, p, va, vp = x[0], x[1], x[2], x[3]
+def _step(
+    c: np.ndarray,
+    level: bool,
+    x: np.ndarray,
+    u: float,
+    h: float,
+    n: int,
+    out: np.ndarray,
+    codes: np.ndarray,
+    P: np.ndarray,
+) -> None:
+    """``n`` RK4 steps of one state (the simulator's sample): :func:`_rk4_plant` without components.
+
+    ``codes`` and ``P`` are the empty component tables (allocated once by the caller), and the
+    state is integrated in ``out``: the call allocates nothing. The scalar path calls the
+    acceleration (:func:`_acc` compiled once, not inlined into four stages as the vectorised
+    block loop needs), which keeps its cold compilation short.
+    """
+    for q in range(4):
+        out[q] = x[q]
     for _ in range(n):
-        a, p, va, vp = _rk4_one(c, level, a, p, va, vp, u, h)
-    out[0] = a
-    out[1] = p
-    out[2] = va
-    out[3] = vp
+        _rk4_plant(c, level, codes, P, codes, out, False, u, h)
 
 
 def _acc_batch(c: np.ndarray, level: bool, X: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
     for i in range(X.shape[0]):
-        out[i, 0], out[i, 1] = _acc_one(c, level, X[i, 0], X[i, 1], X[i, 2], X[i, 3], tau[i])
+        out[i, 0], out[i, 1] = _acc_one(c, level, X[i, 0], X[i, 1], X[i, 2], X[i, 3], tau[i], 0.0)
 
 
 def _good(a: float, p: float, va: float, vp: float) -> bool:
@@ -459,13 +406,236 @@ def _rollout(
                     X_err[i, 3] = SVP[j]
 
 
+# ------------------------------------------------------------------ plant components
+def _plant_tau(
+    codes: np.ndarray, P: np.ndarray, zo: np.ndarray, S: np.ndarray, u: float, actuator: bool, vp: float
+) -> tuple[float, float]:
+    """The joint torques of the components at one RK4 stage, summed in component order as :meth:`Plant.derivative`."""
+    ta = 0.0 if actuator else u
+    tp = 0.0
+    for k in range(codes.shape[0]):
+        code = codes[k]
+        o = zo[k]
+        if code == COMPONENT_DAMPING:
+            tp += -P[k, 0] * vp
+        elif code == COMPONENT_FRICTION:
+            f = -friction_applied(P[k], S[o + 1], S[o + 3], S[o + 4], u)
+            if P[k, 0] == 0.0:
+                ta += f
+            else:
+                tp += f
+        elif code == COMPONENT_VOLTAGE_MOTOR:
+            ta += P[k, 0] * S[o + 1]
+    return ta, tp
+
+
+def _rk4_plant(
+    c: np.ndarray,
+    level: bool,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    S: np.ndarray,
+    actuator: bool,
+    u: float,
+    h: float,
+) -> None:
+    """One RK4 substep of the rigid bodies in ``S[:4]`` under the components' torques (their states held)."""
+    a, p, va, vp = S[0], S[1], S[2], S[3]
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp)
+    k1a, k1p = _acc_one(c, level, a, p, va, vp, ta, tp)
+    a2 = a + 0.5 * h * va
+    p2 = p + 0.5 * h * vp
+    va2 = va + 0.5 * h * k1a
+    vp2 = vp + 0.5 * h * k1p
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp2)
+    k2a, k2p = _acc_one(c, level, a2, p2, va2, vp2, ta, tp)
+    a3 = a + 0.5 * h * va2
+    p3 = p + 0.5 * h * vp2
+    va3 = va + 0.5 * h * k2a
+    vp3 = vp + 0.5 * h * k2p
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp3)
+    k3a, k3p = _acc_one(c, level, a3, p3, va3, vp3, ta, tp)
+    a4 = a + h * va3
+    p4 = p + h * vp3
+    va4 = va + h * k3a
+    vp4 = vp + h * k3p
+    ta, tp = _plant_tau(codes, P, zo, S, u, actuator, vp4)
+    k4a, k4p = _acc_one(c, level, a4, p4, va4, vp4, ta, tp)
+    S[0] = a + (h / 6.0) * (va + 2.0 * va2 + 2.0 * va3 + va4)
+    S[1] = p + (h / 6.0) * (vp + 2.0 * vp2 + 2.0 * vp3 + vp4)
+    S[2] = va + (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+    S[3] = vp + (h / 6.0) * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
+
+
+def _plant_updates(
+    c: np.ndarray,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    old: np.ndarray,
+    S: np.ndarray,
+    u: float,
+    h: float,
+    peak: np.ndarray,
+) -> None:
+    """The implicit components' updates after a substep (``old`` the state before it), as :meth:`Plant.after_substep`."""
+    for k in range(codes.shape[0]):
+        code = codes[k]
+        o = zo[k]
+        if code == COMPONENT_FRICTION:
+            j = int(P[k, 0])
+            v_old, v_new = old[2 + j], S[2 + j]
+            sp, cp = math.sin(S[1]), math.cos(S[1])
+            m11, _, m12, _ = _inertia_terms_nb(c, sp, cp)
+            w, ratio = joint_inverse_inertia(m11, m12, c[8], j)
+            sp0, cp0 = math.sin(old[1]), math.cos(old[1])
+            m11o, _, m12o, _ = _inertia_terms_nb(c, sp0, cp0)
+            w_old = joint_inverse_inertia(m11o, m12o, c[8], j)[0]
+            applied = friction_applied(P[k], old[o + 1], old[o + 3], old[o + 4], u)
+            a_other = (v_new - v_old) / h + w_old * applied
+            z_new = friction_z_step(P[k], old[o], v_new, h)
+            z, F, dfdu = friction_predict(P[k], z_new, v_new, a_other, w, h, ratio)
+            S[o], S[o + 1], S[o + 2], S[o + 3], S[o + 4] = z, F, a_other, dfdu, u
+        elif code == COMPONENT_VOLTAGE_MOTOR:
+            kb, r, ell, lim = P[k, 1], P[k, 2], P[k, 3], P[k, 4]
+            omega = 0.5 * (old[2] + S[2])
+            i1 = armature_step(kb, r, ell, lim, old[o], u, omega, h)
+            peak[k] = max(peak[k], abs(i1))
+            S[o] = i1
+            S[o + 1] = armature_mean(kb, r, ell, lim, i1, u, S[2], h)
+
+
+def _plant_step(
+    c: np.ndarray,
+    level: bool,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    actuator: bool,
+    s: np.ndarray,
+    u: float,
+    h: float,
+    n: int,
+    out: np.ndarray,
+    peak: np.ndarray,
+) -> None:
+    """``n`` substeps of the augmented state (rigid bodies + components), as :meth:`Plant.advance` on Pinocchio."""
+    S = s.copy()
+    old = s.copy()
+    for _ in range(n):
+        for q in range(S.shape[0]):
+            old[q] = S[q]
+        _rk4_plant(c, level, codes, P, zo, S, actuator, u, h)
+        _plant_updates(c, codes, P, zo, old, S, u, h, peak)
+    for q in range(S.shape[0]):
+        out[q] = S[q]
+
+
+def _run_one(
+    c: np.ndarray,
+    level: bool,
+    law: Callable[..., float],
+    prm: np.ndarray,
+    mem: np.ndarray,
+    codes: np.ndarray,
+    P: np.ndarray,
+    zo: np.ndarray,
+    actuator: bool,
+    s0: np.ndarray,
+    ts: float,
+    n_samples: int,
+    n_sub: int,
+    lim: float,
+    delay: int,
+    sensing: np.ndarray,
+    X: np.ndarray,
+    XM: np.ndarray,
+    U: np.ndarray,
+    CMD: np.ndarray,
+    MODE: np.ndarray,
+    peak: np.ndarray,
+    err: np.ndarray,
+) -> int:
+    """One whole simulator run in one compiled loop: sensors, law, saturation, delay, plant with components.
+
+    The per-sample loop of :meth:`Simulator.run <furuta_pin.sim.simulator.Simulator.run>`, step
+    for step: the encoders quantise ``origin + res floor((theta - origin) / res)`` (as
+    :class:`~furuta_pin.plant.sensors.Encoder`), the rates are exact, the backward difference
+    (0 at the first sample) or its first-order filter, the law sees the measured state, the
+    clipped command enters the delay line (whole samples, zeros first) and the plant takes
+    ``n_sub`` substeps (:func:`_plant_step`). ``sensing`` is ``(res_arm, res_pend, origin_arm,
+    origin_pend, velocity mode (0 exact, 1 backward, 2 filter), filter factor a)`` with ``res = 0``
+    for exact angles. Returns 0, 1 (the law returned a non-finite torque at the sample stored in
+    ``err``) or 2 (the state became non-finite after that sample).
+    """
+    ns = s0.shape[0]
+    S = s0.copy()
+    out = np.empty(ns)
+    line = np.zeros(max(delay, 1))
+    prev_a = 0.0
+    prev_p = 0.0
+    va_f = 0.0
+    vp_f = 0.0
+    h = ts / n_sub
+    res_a, res_p, org_a, org_p, mode, fa = (
+        sensing[0],
+        sensing[1],
+        sensing[2],
+        sensing[3],
+        sensing[4],
+        sensing[5],
+    )
+    for k in range(n_samples + 1):
+        t = k * ts
+        ma = S[0] if res_a == 0.0 else org_a + res_a * math.floor((S[0] - org_a) / res_a)
+        mp = S[1] if res_p == 0.0 else org_p + res_p * math.floor((S[1] - org_p) / res_p)
+        if mode == 0.0:
+            ra, rp = S[2], S[3]
+        else:
+            ra = 0.0 if k == 0 else (ma - prev_a) / ts
+            rp = 0.0 if k == 0 else (mp - prev_p) / ts
+            if mode == 2.0:
+                va_f = fa * va_f + (1.0 - fa) * ra
+                vp_f = fa * vp_f + (1.0 - fa) * rp
+                ra, rp = va_f, vp_f
+        prev_a, prev_p = ma, mp
+        cmd = law(prm, mem, t, ma, mp, ra, rp)
+        if not math.isfinite(cmd):
+            err[0] = t
+            for q in range(4):
+                err[1 + q] = S[q]
+            return 1
+        u = min(max(cmd, -lim), lim)
+        if delay > 0:
+            j = k % delay
+            applied = line[j]
+            line[j] = u
+            u = applied
+        X[k, 0], X[k, 1], X[k, 2], X[k, 3] = S[0], S[1], S[2], S[3]
+        XM[k, 0], XM[k, 1], XM[k, 2], XM[k, 3] = ma, mp, ra, rp
+        U[k] = u
+        CMD[k] = cmd
+        MODE[k] = mem[0]
+        if k == n_samples:
+            break
+        _plant_step(c, level, codes, P, zo, actuator, S, u, h, n_sub, out, peak)
+        good = _good(out[0], out[1], out[2], out[3])
+        for q in range(ns):
+            good = good and math.isfinite(out[q])
+            S[q] = out[q]
+        if not good:
+            err[0] = t
+            for q in range(4):
+                err[1 + q] = X[k, q]
+            return 2
+    return 0
+
+
 # The compiled kernels (numba when installed) take the plain functions' signatures.
 _InertiaScalar = Callable[[np.ndarray, float, float], tuple[float, float, float, float]]
 _inertia_terms_nb: _InertiaScalar
-_acc_one: Callable[[np.ndarray, bool, float, float, float, float, float], tuple[float, float]]
-_rk4_one: Callable[
-    [np.ndarray, bool, float, float, float, float, float, float], tuple[float, float, float, float]
-]
+_acc_one: Callable[[np.ndarray, bool, float, float, float, float, float, float], tuple[float, float]]
 _prange: type[range]
 if has_numba():
     # cast: the dispatcher of the generic (scalar or array) function, used on scalars here
@@ -473,16 +643,19 @@ if has_numba():
     sincos = _nb.njit(cache=True, inline="always")(sincos)
     _acc_one = _nb.njit(cache=True)(_acc)  # called, for the scalar paths (shorter compilation)
     _acc = _nb.njit(cache=True, inline="always")(_acc)  # inlined: the block loop vectorises
-    _rk4_one = _nb.njit(cache=True)(_rk4)
     _rk4 = _nb.njit(cache=True, inline="always")(_rk4)
     _good = _nb.njit(cache=True, inline="always")(_good)
     _step = _nb.njit(cache=True)(_step)
     _acc_batch = _nb.njit(cache=True)(_acc_batch)
+    _plant_tau = _nb.njit(cache=True, inline="always")(_plant_tau)
+    _rk4_plant = _nb.njit(cache=True)(_rk4_plant)
+    _plant_updates = _nb.njit(cache=True)(_plant_updates)
+    _plant_step = _nb.njit(cache=True)(_plant_step)
     _prange = _nb.prange
 else:  # pragma: no cover - depends on the environment
     _prange = range
     _inertia_terms_nb = _inertia_terms
-    _acc_one, _rk4_one = _acc, _rk4
+    _acc_one = _acc
 
 _COMPILED_ROLLOUT: list[Callable[..., None]] = []
 
@@ -500,6 +673,70 @@ def _compiled_rollout() -> Callable[..., None]:
         )  # fmt: skip
         _COMPILED_ROLLOUT.append(_nb.njit(sig, parallel=True, cache=True)(_rollout))
     return _COMPILED_ROLLOUT[0]
+
+
+_COMPILED_RUN: list[Callable[..., int]] = []
+
+
+def _compiled_run_one() -> Callable[..., int]:
+    """:func:`_run_one` compiled once for every law (the law a first-class function), on first use."""
+    if not has_numba():  # pragma: no cover - depends on the environment
+        return _run_one
+    if not _COMPILED_RUN:
+        from numba import types as nt
+
+        f64, i64, vec, mat = nt.float64, nt.int64, nt.float64[::1], nt.float64[:, ::1]
+        law = nt.FunctionType(f64(vec, vec, f64, f64, f64, f64, f64))
+        ivec, b = nt.int64[::1], nt.boolean
+        sig = i64(
+            vec, b, law, vec, vec, ivec, mat, ivec, b, vec, f64, i64, i64, f64, i64, vec,
+            mat, mat, vec, vec, vec, vec, vec,
+        )  # fmt: skip
+        _COMPILED_RUN.append(_nb.njit(sig, cache=True)(_run_one))
+    return _COMPILED_RUN[0]
+
+
+def run_one(
+    plant: CompiledPlant,
+    kernel: Kernel,
+    s0: np.ndarray,
+    memory: np.ndarray,
+    *,
+    ts: float,
+    n_samples: int,
+    n_sub: int,
+    saturation: float,
+    delay: int,
+    sensing: np.ndarray,
+) -> tuple[int, dict[str, np.ndarray]]:
+    """One simulator run as one compiled call (:func:`_run_one`); returns its status and records.
+
+    The records are ``x``, ``x_meas`` (n + 1, 4), ``u``, ``u_cmd``, ``mode`` (n + 1,), ``memory``
+    (the law's final memory), ``peak`` (per component) and ``error`` (time and state of an error).
+    """
+    n = int(n_samples)
+    rec = {
+        "x": np.full((n + 1, 4), np.nan),
+        "x_meas": np.full((n + 1, 4), np.nan),
+        "u": np.full(n + 1, np.nan),
+        "u_cmd": np.full(n + 1, np.nan),
+        "mode": np.full(n + 1, np.nan),
+        "peak": np.zeros(len(plant.kernels)),
+        "error": np.full(5, np.nan),
+    }
+    mem = np.ascontiguousarray(memory, dtype=float).copy()
+    fast = plant.fast
+    status = _compiled_run_one()(
+        fast._c, fast._level, kernel.law, kernel.params, mem, plant._codes, plant._P, plant._zo,
+        plant._actuator, np.ascontiguousarray(s0, dtype=float), float(ts), n, int(n_sub), float(saturation),
+        int(delay), np.ascontiguousarray(sensing, dtype=float), rec["x"], rec["x_meas"], rec["u"],
+        rec["u_cmd"], rec["mode"], rec["peak"], rec["error"],
+    )  # fmt: skip
+    rec["memory"] = mem
+    for k, kern in enumerate(plant.kernels):
+        if kern.restore is not None:
+            kern.restore(float(rec["peak"][k]))
+    return int(status), rec
 
 
 # ------------------------------------------------------------------ the dynamics
@@ -558,7 +795,7 @@ class FastDynamics:
         acc = np.column_stack(_np_acc(self._c, self._level, X, tau))
         worst = 0.0
         for i in range(n):
-            M, g = _pin_terms(self.model, X[i, 0], X[i, 1])
+            M, g = mass_and_gravity(self.model, X[i, 0], X[i, 1])
             Mf = np.array([[m11[i], m12[i]], [m12[i], m22]])
             worst = max(worst, float(np.abs(Mf - M).max() / np.abs(M).max()))
             gscale = max(float(np.abs(g).max()), abs(self._c[9]) + abs(self._c[10]))
@@ -621,7 +858,7 @@ class FastDynamics:
             raise SimulationError(f"state x must have 4 entries, got shape {x.shape}")
         if self.backend == "numba":
             out = np.empty(4)
-            _step(self._c, self._level, x, float(tau_arm), float(h), int(n), out)
+            _step(self._c, self._level, x, float(tau_arm), float(h), int(n), out, _NO_CODES, _NO_TABLE)
             return out
         X = x.reshape(1, 4)
         for _ in range(int(n)):
@@ -644,12 +881,83 @@ class FastDynamics:
         v = self._c[9:]
         fa = (np.ones_like(a), np.cos(a), np.sin(a))
         hp = (np.ones_like(p), np.cos(p), np.sin(p))
-        pot: np.ndarray = sum(v[k] * fa[i] * hp[j] for k, (i, j) in enumerate(_POT_INDEX))
+        pot: np.ndarray = sum(v[k] * fa[i] * hp[j] for k, (i, j) in enumerate(POT_INDEX))
         return pot
 
     def __repr__(self) -> str:
         return f"FastDynamics({self.model!r}, backend={self.backend!r}, exact={self.exact})"
 
+
+class CompiledPlant:
+    """The rigid bodies and plant components as one compiled sample step (the simulator's ``step`` engine).
+
+    Every component must have a ``kernel()`` (:class:`~furuta_pin.plant.base.ComponentKernel`);
+    the step is then :meth:`Plant.advance <furuta_pin.sim.simulator.Plant.advance>` with the
+    lumped closed form of ``fast`` in place of ``pinocchio.aba``: the same RK4 substeps on the
+    rigid bodies, the same component torques at every stage, and the same implicit updates after
+    every substep, through the components' own kernel functions (one law for both engines).
+
+    Args:
+        fast: the exact compiled dynamics of the model.
+        components: the plant's components, in the plant's order.
+
+    Raises:
+        SimulationError: a component has no kernel (:func:`missing_kernel` names it first).
+    """
+
+    def __init__(self, fast: FastDynamics, components: tuple[PlantComponent, ...]) -> None:
+        kernels: list[ComponentKernel] = []
+        for comp in components:
+            kern = _component_kernel(comp)
+            if kern is None:
+                raise SimulationError(f"plant component {comp.name!r} has no compiled kernel")
+            kernels.append(kern)
+        self.fast = fast
+        self.kernels = tuple(kernels)
+        width = max([1] + [k.params.size for k in kernels])
+        self._codes = np.array([k.code for k in kernels], dtype=np.int64)
+        self._P = np.zeros((len(kernels), width))
+        for i, k in enumerate(kernels):
+            self._P[i, : k.params.size] = k.params
+        offsets, start = [], 4
+        for comp in components:
+            offsets.append(start)
+            start += int(comp.n_states)
+        self._zo = np.array(offsets, dtype=np.int64)
+        self.n_states = start
+        self._actuator = any(c.is_actuator for c in components)
+
+    def step(self, s: np.ndarray, u: float, h: float, n: int) -> np.ndarray:
+        """``n`` substeps of length ``h`` [s] of the augmented state ``s`` under the held command ``u``."""
+        s = np.ascontiguousarray(s, dtype=float)
+        if s.shape != (self.n_states,):
+            raise SimulationError(f"plant state must have {self.n_states} entries, got shape {s.shape}")
+        out = np.empty_like(s)
+        peak = np.zeros(len(self.kernels))
+        fast = self.fast
+        _plant_step(
+            fast._c, fast._level, self._codes, self._P, self._zo, self._actuator, s, float(u), float(h), int(n),
+            out, peak,
+        )  # fmt: skip
+        for k, kern in enumerate(self.kernels):
+            if kern.restore is not None:
+                kern.restore(float(peak[k]))
+        return out
+
+
+def _component_kernel(component: PlantComponent) -> ComponentKernel | None:
+    make = getattr(component, "kernel", None)
+    kern: ComponentKernel | None = make() if callable(make) else None
+    return kern
+
+
+def missing_kernel(components: tuple[PlantComponent, ...]) -> PlantComponent | None:
+    """The first component without a compiled kernel (the one that makes a run fall back), or ``None``."""
+    return next((c for c in components if _component_kernel(c) is None), None)
+
+
+_NO_CODES = np.zeros(0, dtype=np.int64)  # the empty component tables of the sample step (never written)
+_NO_TABLE = np.zeros((0, 1))
 
 _CACHE: weakref.WeakKeyDictionary[FurutaModel, FastDynamics] = weakref.WeakKeyDictionary()
 
@@ -793,8 +1101,6 @@ def rollout(
         ControllerError: the controller has no kernel; with ``on_error="raise"``, its law returned a
             non-finite torque (the (15.10) denominator at or below zero).
     """
-    from furuta_pin.controllers.kernel import initial_memory
-
     kernel = policy_from_controller(controller)
     X0, substep = _check_rollout_args(X0, ts, duration, substep, saturation)
     if on_error not in ("raise", "report"):
@@ -806,7 +1112,7 @@ def rollout(
         raise SimulationError(f"rollout 'record_every' must be a whole number >= 1, got {record_every!r}")
     ks = np.unique(np.append(np.arange(0, n + 1, every), n))  # the recorded samples, the last one always
     N, R = X0.shape[0], ks.size
-    mem0 = initial_memory() if memory is None else np.asarray(memory, dtype=float)
+    mem0 = kernel.initial() if memory is None else np.asarray(memory, dtype=float)
     MEM = np.ascontiguousarray(np.broadcast_to(mem0, (N, mem0.shape[-1])), dtype=float).copy()
     traj = np.empty((N, R, 4))
     U, CMD, MODE = np.empty((N, R)), np.empty((N, R)), np.empty((N, R))

@@ -41,18 +41,21 @@ Engines
 ``SimConfig.engine`` chooses how a run is computed; every engine gives the same log to
 rounding (``tests/test_engines.py`` checks 1e-10):
 
-* ``"compiled"`` (default): for a plant whose every part has a compiled kernel (today: the
-  rigid bodies, when :class:`furuta_pin.sim.compiled.FastDynamics` reproduces Pinocchio), a
-  controller with a kernel (:mod:`furuta_pin.controllers.kernel`), exact sensors and no delay,
-  the whole run is one compiled loop (:func:`furuta_pin.sim.compiled.rollout` on one state).
-  Otherwise it falls back, per run, to the per-sample loop below with the compiled sample step,
-  or to Pinocchio when a plant component has no kernel;
+* ``"compiled"`` (default): for a plant whose every part has a compiled kernel (the rigid
+  bodies, when :class:`furuta_pin.sim.compiled.FastDynamics` reproduces Pinocchio, and every
+  component with a ``kernel()``: damping, joint friction (LuGre, set-valued Coulomb/Stribeck),
+  the voltage motor) and a controller with a kernel (:mod:`furuta_pin.controllers.kernel`), the
+  whole run, encoders, rate estimator, saturation and delay line included, is one compiled call
+  (:func:`furuta_pin.sim.compiled.run_one`), bit-identical to the per-sample loop below. Sensor
+  noise or a controller without a kernel falls back, per run, to that loop with the compiled
+  sample step; a component without a kernel falls back to Pinocchio, and the reason names it;
 * ``"step"``: the per-sample loop in Python (sensors, the controller called from Python, delay),
-  each sample's RK4 substeps one compiled call;
+  each sample's RK4 substeps, components included, one compiled call
+  (:class:`furuta_pin.sim.compiled.CompiledPlant`);
 * ``"pinocchio"``: the per-sample loop with ``pinocchio.aba`` in the RK4 stages: the reference.
 
 The engine that ran, and why when it is not the one asked for, is logged (logger ``info``)
-and kept in ``SimLog.meta["engine"]``.
+and kept in ``SimLog.meta["engine"]`` and ``SimLog.meta["engine_reason"]``.
 """
 
 from __future__ import annotations
@@ -77,7 +80,7 @@ from furuta_pin.sim.log import SimLog
 from furuta_pin.validate import require_number
 
 if TYPE_CHECKING:
-    from furuta_pin.sim.compiled import FastDynamics
+    from furuta_pin.sim.compiled import CompiledPlant, FastDynamics
 
 __all__ = [
     "Plant",
@@ -125,21 +128,24 @@ class Plant:
         self._implicit = [i for i, c in enumerate(self.components) if c.implicit]
         self._tau = np.zeros(2)
         self._fast: FastDynamics | str | None = None
+        self._plant_kernel: CompiledPlant | None = None
 
     def compiled_dynamics(self) -> tuple[FastDynamics | None, str]:
         """The compiled dynamics of :mod:`furuta_pin.sim.compiled` and ``""``, or ``None`` and the reason.
 
         Available for a plant whose every part has a kernel: the rigid bodies when numba is
         installed and the lumped closed form is exact for this model (checked against
-        Pinocchio by :class:`furuta_pin.sim.compiled.FastDynamics`); plant components have
-        no compiled kernel yet, so a plant with components runs on Pinocchio.
+        Pinocchio by :class:`furuta_pin.sim.compiled.FastDynamics`), and every component with a
+        ``kernel()`` (:class:`~furuta_pin.sim.compiled.CompiledPlant`); the reason names the first
+        component without one. The component kernels are rebuilt at each call (a run calls it once).
         """
-        if self.components:
-            names = ", ".join(repr(c.name) for c in self.components)
-            return None, f"plant component(s) {names} have no compiled kernel"
-        if self._fast is None:
-            from furuta_pin.sim.compiled import dynamics_for, has_numba
+        from furuta_pin.sim.compiled import CompiledPlant, dynamics_for, has_numba, missing_kernel
 
+        self._plant_kernel = None
+        lacking = missing_kernel(self.components)
+        if lacking is not None:
+            return None, f"plant component {lacking.name!r} has no compiled kernel"
+        if self._fast is None:
             if not has_numba():
                 self._fast = "numba is not installed"
             else:
@@ -149,11 +155,15 @@ class Plant:
                 )
         if isinstance(self._fast, str):
             return None, self._fast
+        if self.components:
+            self._plant_kernel = CompiledPlant(self._fast, self.components)
         return self._fast, ""
 
     def fast_stepper(self) -> FastDynamics | None:
         """The compiled dynamics, or ``None`` (see :meth:`compiled_dynamics`)."""
-        return self.compiled_dynamics()[0]
+        if isinstance(self._fast, str) or (self.components and self._plant_kernel is None):
+            return None
+        return self._fast if self._fast is not None else self.compiled_dynamics()[0]
 
     def initial_state(self, x0: np.ndarray) -> np.ndarray:
         """Augmented initial state ``(x0, z_1(0), ...)``."""
@@ -196,6 +206,8 @@ class Plant:
         """
         fast = self.fast_stepper() if compiled else None
         if fast is not None:
+            if self._plant_kernel is not None:
+                return self._plant_kernel.step(s, u, h, m)
             return fast.step(s, u, h, m)
 
         def f(y: np.ndarray) -> np.ndarray:
@@ -317,6 +329,8 @@ class Simulator:
         if why:
             logger.info("engine %s (%s asked for: %s)", engine, cfg.engine, why)
         meta = {**(meta or {}), "engine": engine}
+        if why:
+            meta["engine_reason"] = why  # which part (component, controller, noise) forced the fallback
         if engine == "compiled":
             return self._run_compiled(x0, meta)
         compiled = engine == "step"
@@ -400,16 +414,13 @@ class Simulator:
         sens = self.sensors
         if kernel_of(self.controller) is None:
             return "step", f"controller {self.controller.name!r} has no compiled kernel"
-        if not (sens.counts_per_rev is None and sens.noise_std == 0 and sens.velocity == "exact"):
-            return "step", "the sensors (encoders, noise or a rate estimator) run per sample in Python"
-        if cfg.delay:
-            return "step", "the input delay runs per sample in Python"
+        if sens.noise_std != 0:
+            return "step", "the sensor noise (a numpy random stream) runs per sample in Python"
         return "compiled", ""
 
     def _run_compiled(self, x0: np.ndarray, meta: dict[str, str]) -> SimLog:
-        """The whole run as one compiled loop (exact sensors, no delay; see the module docstring)."""
-        from furuta_pin.controllers.kernel import initial_memory
-        from furuta_pin.sim.compiled import rollout
+        """The whole run as one compiled call (:func:`furuta_pin.sim.compiled.run_one`; see the module docstring)."""
+        from furuta_pin.sim.compiled import CompiledPlant, run_one
 
         plant = self.plant
         assert isinstance(plant, Plant)
@@ -419,39 +430,48 @@ class Simulator:
         assert kernel is not None
         fast = plant.fast_stepper()
         assert fast is not None  # the engine is "compiled" only with compiled dynamics
-        res = rollout(
-            fast,
+        s0 = plant.initial_state(x0)
+        sens = self.sensors
+        sensing = np.zeros(6)
+        if sens.counts_per_rev is not None:  # the encoders count from the start pose (Sensor.reset)
+            sensing[:2] = [2.0 * math.pi / int(c) for c in sens.counts_per_rev]
+            sensing[2:4] = x0[:2]
+        sensing[4] = {"exact": 0.0, "backward": 1.0, "filter": 2.0}[sens.velocity]
+        if sens.velocity == "filter":
+            sensing[5] = math.exp(-cfg.ts / sens.filter_tau)
+        status, rec = run_one(
+            CompiledPlant(fast, plant.components),
             kernel,
-            x0.reshape(1, 4),
+            s0,
+            kernel.initial(),
             ts=cfg.ts,
-            duration=cfg.n_samples * cfg.ts,
-            substep=cfg.ts / cfg.n_substeps,
+            n_samples=cfg.n_samples,
+            n_sub=cfg.n_substeps,
             saturation=cfg.saturation,
-            record_every=1,
-            memory=initial_memory(),
-            on_error="report",
+            delay=int(cfg.delay),
+            sensing=sensing,
         )
         if kernel.restore is not None:
-            kernel.restore(res.memory[0])
-        if res.status[0]:
-            k = int(round(res.t_error[0] / cfg.ts))
-            x = np.array2string(res.x_error[0], precision=4)
-            if res.status[0] == 1:
+            kernel.restore(rec["memory"])
+        if status:
+            t_err = float(rec["error"][0])
+            x = np.array2string(rec["error"][1:], precision=4)
+            if status == 1:
                 raise ControllerError(
-                    f"controller '{self.controller.name}' returned a non-finite torque at t = {k * cfg.ts:.4f} s, "
+                    f"controller '{self.controller.name}' returned a non-finite torque at t = {t_err:.4f} s, "
                     f"state x = {x} (its law is undefined there, e.g. the (15.10) denominator <= 0)"
                 )
-            raise SimulationError(f"{DIVERGED} after t = {k * cfg.ts:.4f} s (from x = {x})")
-        x_log = res.x[0]
-        modes = np.where(res.mode_log[0] == 1.0, kernel.modes[1], kernel.modes[0])
+            raise SimulationError(f"{DIVERGED} after t = {t_err:.4f} s (from x = {x})")
+        x_log = rec["x"]
+        modes = np.where(rec["mode"] == 1.0, kernel.modes[1], kernel.modes[0])
         return SimLog(
-            t=res.t,
+            t=cfg.ts * np.arange(cfg.n_samples + 1),
             x=x_log,
-            tau=res.u[0],
-            tau_cmd=res.u_cmd[0],
+            tau=rec["u"],
+            tau_cmd=rec["u_cmd"],
             energy=fast.energy_batch(x_log),
             mode=modes,
-            x_meas=x_log.copy(),
+            x_meas=rec["x_meas"],
             meta=meta,
         )
 
