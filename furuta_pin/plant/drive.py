@@ -28,13 +28,11 @@ identification's additive ``torque_gain`` column.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from furuta_pin.model.declared import Motor
 from furuta_pin.plant.base import COMPONENT_VOLTAGE_MOTOR, ComponentKernel, PlantComponent
-from furuta_pin.plant.motor import DCMotorParams
+from furuta_pin.plant.motor import DCMotorParams, armature_mean_slope
 from furuta_pin.validate import require_number
 
 __all__ = [
@@ -150,8 +148,7 @@ class Armature(PlantComponent):
         omega = 0.5 * (float(x_old[2]) + float(x_new[2]))
         i1 = dc.current_step(float(z[0]), float(u), omega, h)
         self.peak_current = max(self.peak_current, abs(i1))
-        x = dc.r * h / dc.l
-        slope = (1.0 + math.expm1(-x) / x) / dc.r if x > 1e-8 else 0.5 * h / dc.l
+        slope = float(armature_mean_slope(dc.r, dc.l, h))
         return np.array([i1, dc.mean_current(i1, float(u), float(x_new[2]), h), slope, float(u)])
 
 

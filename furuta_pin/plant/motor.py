@@ -52,6 +52,7 @@ __all__ = [
     "CurrentLoopParams",
     "DCMotorParams",
     "armature_mean",
+    "armature_mean_slope",
     "armature_step",
     "ServoMotor",
     "current_loop_response",
@@ -89,6 +90,15 @@ def armature_mean(
     x = r * h / ell
     mean = i_ss + (i0 - i_ss) * (-math.expm1(-x) / x)
     return min(max(mean, -limit), limit)
+
+
+@njit
+def armature_mean_slope(r: float, ell: float, h: float) -> float:
+    """``d i_mean / dV`` of :func:`armature_mean` (unclipped) [A/V]: ``(1 + expm1(-x) / x) / R``, ``x = R h / L``."""
+    x = r * h / ell
+    if x > 1e-8:
+        return (1.0 + math.expm1(-x) / x) / r
+    return 0.5 * h / ell
 
 
 @dataclass(frozen=True)

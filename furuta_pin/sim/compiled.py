@@ -89,7 +89,7 @@ from furuta_pin.plant.friction import (
     friction_z_step,
     joint_inverse_inertia,
 )
-from furuta_pin.plant.motor import armature_mean, armature_step
+from furuta_pin.plant.motor import armature_mean, armature_mean_slope, armature_step
 from furuta_pin.validate import require_number
 
 __all__ = [
@@ -425,7 +425,7 @@ def _plant_tau(
             else:
                 tp += f
         elif code == COMPONENT_VOLTAGE_MOTOR:
-            ta += P[k, 0] * S[o + 1]
+            ta += P[k, 0] * (S[o + 1] + S[o + 2] * (u - S[o + 3]))
     return ta, tp
 
 
@@ -504,6 +504,8 @@ def _plant_updates(
             peak[k] = max(peak[k], abs(i1))
             S[o] = i1
             S[o + 1] = armature_mean(kb, r, ell, lim, i1, u, S[2], h)
+            S[o + 2] = armature_mean_slope(r, ell, h)
+            S[o + 3] = u
 
 
 def _plant_step(
