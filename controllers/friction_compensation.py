@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from furuta_pin.controllers.base import Controller, Wrapper
+from furuta_pin.controllers.base import Controller, Wrapper, innermost
 from furuta_pin.controllers.velocity_observer import ObserverConfig, StateObserver
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
@@ -77,6 +77,10 @@ class FrictionCompensated(Wrapper):
         self.gain = float(gain)
         self.observer = observer
         self.name = f"{inner.name}+lugre" + ("+observer" if observer is not None else "")
+        # a law that plans on a model of the arm (optimal, NMPC) must leave out what is compensated
+        tell = getattr(innermost(inner), "compensate_arm_friction", None)
+        if callable(tell) and gain > 0.0:
+            tell()
         self.z = 0.0
         self.estimate = 0.0
         self._u = 0.0

@@ -69,6 +69,7 @@ __all__ = [
     "TrajectoryTracker",
     "box_limit",
     "knot_hold",
+    "time_scale",
     "minimum_horizon",
     "plan",
     "tvlqr_gains",
@@ -80,9 +81,14 @@ logger = logging.getLogger(__name__)
 _PLAN_CACHE = 64
 _PLANS: dict[tuple[object, ...], Trajectory] = {}
 
-#: Shortest knot period the optimiser uses [s]: on a rig sampled faster, one knot holds
-#: ``hold = round(KNOT_PERIOD / Ts)`` samples (the feedback still runs every sample).
+#: Longest knot period the optimiser uses [s]: on a rig sampled faster, one knot may hold several
+#: samples (the feedback still runs every sample), see :func:`knot_hold`.
 KNOT_PERIOD = 0.01  # [s]
+
+#: A knot is at most this fraction of the rig's fastest time scale (:func:`time_scale`): RK4 knots
+#: coarser than that describe a plan the sampled loop does not follow (on Acosta's 15 N m rig,
+#: 10 ms knots put the pendulum 40 rad/s off the plan after one knot and the swing diverges).
+KNOT_RESOLUTION = 0.1  # [1]
 
 #: The box on a rig that declares no torque limit, in units of ``m1 g l1`` (the largest
 #: gravity torque on the pendulum): a minimum-time swing-up needs a finite box.
@@ -183,9 +189,28 @@ def box_limit(model: FurutaModel, torque_limit: float | None = None) -> float:
     return float(lim)
 
 
-def knot_hold(ts: float) -> int:
-    """Samples per knot: ``max(1, round(KNOT_PERIOD / ts))`` (1 at the default rig's 10 ms)."""
-    return max(1, int(round(KNOT_PERIOD / ts)))
+def time_scale(model: FurutaModel, limit: float) -> float:
+    """The rig's fastest time scale [s]: ``min(sqrt(det M / (M22 u_max)), sqrt(M22 / (m1 g l1)))`` at upright.
+
+    The first is the time the torque limit takes to turn the arm (with the pendulum reacting) by
+    one radian, the second the pendulum's free-fall time; both from the mass matrix at ``q = 0``.
+    """
+    m = model.mass_matrix(np.zeros(2))
+    t_torque = math.sqrt(float(np.linalg.det(m)) / float(m[1, 1]) / limit)
+    t_fall = math.sqrt(float(m[1, 1]) / _weight_moment(model))
+    return min(t_torque, t_fall)
+
+
+def knot_hold(ts: float, model: FurutaModel | None = None, limit: float | None = None) -> int:
+    """Samples per knot (at least 1): the knot is within :data:`KNOT_PERIOD` and the resolution.
+
+    Given the model and the torque limit [N m], the knot is also within :data:`KNOT_RESOLUTION` of
+    :func:`time_scale`: 1 on the default rig (10 ms) and on Acosta's (1 ms, 15 N m: a 2.2 ms time scale).
+    """
+    longest = KNOT_PERIOD
+    if model is not None and limit is not None:
+        longest = min(longest, KNOT_RESOLUTION * time_scale(model, limit))
+    return max(1, int(math.floor(longest / ts + 1e-9)))
 
 
 def _crocoddyl() -> Any:  # crocoddyl, an untyped module
@@ -286,6 +311,9 @@ class SwingUpProblem:
         limit: the torque limit [N m]; the box is ``weights.box_fraction * limit``.
         weights: the cost weights.
         friction: include the rig's declared friction (smoothed) in the optimiser's model.
+        arm_compensated: the loop cancels the arm's friction law (a LuGre compensation, Acosta
+            Fig. 4), so the optimiser leaves it out (the pendulum's damping stays); planning with
+            it would count the friction twice: once in the plan's torques, once in the compensation.
     """
 
     def __init__(
@@ -295,13 +323,14 @@ class SwingUpProblem:
         limit: float,
         weights: OCPWeights = DEFAULT_WEIGHTS,
         friction: bool = True,
+        arm_compensated: bool = False,
     ) -> None:
         self.model = model
         self.dt = require_number("knot period dt [s]", dt, error=ControllerError)
         self.limit = require_number("torque limit [N m]", limit, error=ControllerError)
         self.weights = weights
         self.box = weights.box_fraction * self.limit
-        coulomb, viscous = _arm_friction_terms(model) if friction else (0.0, 0.0)
+        coulomb, viscous = _arm_friction_terms(model) if friction and not arm_compensated else (0.0, 0.0)
         self.coulomb, self.viscous = coulomb, viscous  # [N m], [N m s/rad]
         self.pend_damping = float(model.rig.pend_damping) if (friction and model.rig is not None) else 0.0
         self._friction = bool(self.coulomb or self.viscous or self.pend_damping)
@@ -559,6 +588,7 @@ def plan(
     init: np.ndarray | None = None,
     friction: bool = True,
     problem: SwingUpProblem | None = None,
+    arm_compensated: bool = False,
 ) -> Trajectory:
     """Optimise a swing-up of ``n`` knots from ``x0`` and its tracking gains.
 
@@ -574,6 +604,7 @@ def plan(
         init: an initial guess of the held inputs (any length; resampled to ``n``).
         friction: include the rig's declared friction in the optimiser's model.
         problem: a prebuilt problem (its period and limit are used).
+        arm_compensated: the loop compensates the arm's friction (see :class:`SwingUpProblem`).
 
     Raises:
         ControllerError: bad arguments (no sample period, ``n < 1``).
@@ -581,8 +612,9 @@ def plan(
     crocoddyl = _crocoddyl()
     if problem is None:
         ts = _ts(model, ts)
-        hold = knot_hold(ts)
-        problem = SwingUpProblem(model, hold * ts, box_limit(model, torque_limit), weights, friction)
+        limit = box_limit(model, torque_limit)
+        hold = knot_hold(ts, model, limit)
+        problem = SwingUpProblem(model, hold * ts, limit, weights, friction, arm_compensated)
     else:
         hold = 1 if ts is None else max(1, int(round(problem.dt / ts)))
     if int(n) != n or n < 1:
@@ -659,6 +691,7 @@ def minimum_horizon(
     max_time: float = MAX_SEARCH_TIME,
     max_iter: int = 60,
     friction: bool = True,
+    arm_compensated: bool = False,
 ) -> Trajectory:
     """The minimum-time swing-up: the fewest knots whose solution reaches ``region``.
 
@@ -670,8 +703,9 @@ def minimum_horizon(
         HorizonError: no horizon up to ``max_time`` reaches (``shortest`` is ``None``).
     """
     ts = _ts(model, ts)
-    hold = knot_hold(ts)
-    problem = SwingUpProblem(model, hold * ts, box_limit(model, torque_limit), weights, friction)
+    limit = box_limit(model, torque_limit)
+    hold = knot_hold(ts, model, limit)
+    problem = SwingUpProblem(model, hold * ts, limit, weights, friction, arm_compensated)
     n_max = max(2, int(math.ceil(max_time / problem.dt)))
     lo, n = 0, max(2, int(round(0.2 / problem.dt)))
     best: Trajectory | None = None
@@ -822,6 +856,7 @@ class OptimalSwingUp(Supervisor):
         self.weights = weights
         self.region = catch
         self.delay = delay
+        self.arm_compensated = False
         self.trajectory: Trajectory | None = None
         self._idle = _Idle()
         super().__init__(self._idle, stabiliser, catch=catch, fallback=fallback, name=name)
@@ -837,7 +872,17 @@ class OptimalSwingUp(Supervisor):
             self.ts,
             self.limit,
             self.weights,
+            self.arm_compensated,
         )
+
+    def compensate_arm_friction(self) -> None:
+        """The loop cancels the arm's friction law from now on: plan without it (see :class:`SwingUpProblem`).
+
+        :class:`~furuta_pin.controllers.friction_compensation.FrictionCompensated` calls this on
+        the law it wraps; a plan already made is replaced at the next start.
+        """
+        self.arm_compensated = True
+        self._planned = False
 
     def plan_for(self, x0: np.ndarray) -> Trajectory:
         """The trajectory from ``x0`` (cached per model, start and settings, for repeated runs).
@@ -849,7 +894,12 @@ class OptimalSwingUp(Supervisor):
         key = self._key(x0)
         if key in _PLANS:
             return _PLANS[key]
-        kw = {"ts": self.ts, "torque_limit": self.limit, "weights": self.weights}
+        kw = {
+            "ts": self.ts,
+            "torque_limit": self.limit,
+            "weights": self.weights,
+            "arm_compensated": self.arm_compensated,
+        }
         if self.horizon is None:
             best = minimum_horizon(self.model, x0, **kw)  # type: ignore[arg-type]
             extra = (
@@ -859,7 +909,7 @@ class OptimalSwingUp(Supervisor):
             if not traj.reached:
                 traj = best
         else:
-            knots = int(math.ceil(self.horizon / knot_hold(self.ts)))
+            knots = int(math.ceil(self.horizon / knot_hold(self.ts, self.model, self.limit)))
             traj = plan(self.model, x0, knots, **kw)  # type: ignore[arg-type]
             if not traj.reached:
                 raise horizon_error(self.model, x0, self.horizon, self.ts, kw)
