@@ -1,12 +1,27 @@
-"""Nonlinear model-predictive swing-up: Box-FDDP over a receding horizon, warm-started each sample.
+"""Nonlinear model-predictive swing-up: a real-time iteration of Box-FDDP over a receding horizon.
 
-At every sample the problem of :class:`~furuta_pin.controllers.optimal.SwingUpProblem` (the
-package's dynamics, one arm input, the torque box, one RK4 knot per sample) is solved over
-``horizon`` samples from the *measured* state, starting from the previous solution shifted by
-one knot (its last input repeated); the first input is applied. The first sample has no previous
-solution: it is solved from the straight line to the upright with ``first_iter`` iterations, every
-later one with ``max_iter``. Through the supervisor, the registry's stabiliser takes over in the
-catch window, as for the other swing-ups.
+The problem is :class:`~furuta_pin.controllers.optimal.SwingUpProblem`'s (the package's dynamics,
+one arm input, the torque box, one RK4 knot per sample) over ``horizon`` samples from the
+*measured* state. The first sample has no previous solution: the nonlinear problem is solved from
+the straight line to the upright with ``first_iter`` Box-FDDP iterations. Every later sample is
+one **real-time iteration** (Diehl, Bock and Schloeder 2005, "A real-time iteration scheme for
+nonlinear optimization in optimal feedback control", SIAM J. Control Optim. 43(5)):
+
+1. the previous solution is shifted by one knot (its last input and state repeated) and its first
+   state replaced by the measured one; every knot is linearised at its own state and input
+   (multiple shooting: an open-loop rollout of a swing-up drifts off the plan) in one compiled
+   call (:func:`~furuta_pin.controllers.optimal_kernels.knots`; exact RK4 Jacobians);
+2. each knot becomes Crocoddyl's C++ ``ActionModelLQR``: the affine dynamics
+   ``x' = A_k x + B_k u + f_k`` of that linearisation and the Gauss-Newton expansion of the knot's
+   cost, with the torque box as its control bounds;
+3. Box-FDDP solves that box-constrained LQ problem from the shifted solution, closing its gaps
+   (``max_iter`` iterations, all in C++), and the first input is applied.
+
+One Gauss-Newton step per sample on a trajectory that is re-linearised at every sample is what
+makes the solve fit in the period; the Python per-knot model of the first solve runs only once.
+Where the compiled knot is not exact for the model (``SwingUpProblem.kernel is None``) every
+sample solves the nonlinear problem with ``max_iter`` iterations instead. Through the
+supervisor, the registry's stabiliser takes over in the catch window, as for the other swing-ups.
 
 The wall time of every solve is recorded (:attr:`NMPCSwingUp.solve_times`); :meth:`NMPC.report`
 gives their median and maximum and whether the maximum fits in the sample period on this machine.
@@ -15,10 +30,13 @@ gives their median and maximum and whether the maximum fits in the sample period
 from __future__ import annotations
 
 import logging
+import math
 import time
+from typing import Any
 
 import numpy as np
 
+from furuta_pin.controllers import optimal_kernels as kernels
 from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.optimal import (
     DEFAULT_WEIGHTS,
@@ -55,7 +73,7 @@ class NMPCSwingUp(Controller):
         torque_limit: the torque limit [N m] (default the rig's, see
             :func:`~furuta_pin.controllers.optimal.box_limit`).
         weights: the cost weights.
-        max_iter: Box-FDDP iterations per sample (warm-started).
+        max_iter: Box-FDDP iterations per sample on the linearised problem (warm-started).
         first_iter: iterations of the first, cold solve.
         name: a label.
 
@@ -71,7 +89,7 @@ class NMPCSwingUp(Controller):
         ts: float | None = None,
         torque_limit: float | None = None,
         weights: OCPWeights = DEFAULT_WEIGHTS,
-        max_iter: int = 2,
+        max_iter: int = 1,
         first_iter: int = 60,
         name: str = "nmpc",
     ) -> None:
@@ -82,6 +100,7 @@ class NMPCSwingUp(Controller):
         self.horizon = int(horizon)
         self.ts = _ts(model, ts)
         self.problem = SwingUpProblem(model, self.ts, box_limit(model, torque_limit), weights, friction=True)
+        self.weights = weights
         self.max_iter = int(max_iter)
         self.first_iter = int(first_iter)
         self.name = name
@@ -92,30 +111,109 @@ class NMPCSwingUp(Controller):
         """Forget the warm start and the recorded solve times."""
         self._xs: list[np.ndarray] | None = None
         self._us: list[np.ndarray] | None = None
+        self._lq: Any = None
+        self._gains = np.zeros((self.horizon, 4))
         self.solve_times = []
 
-    def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque [N m]: the first input of the horizon's solution from the measured ``x``."""
+    def compensate_arm_friction(self) -> None:
+        """The loop cancels the arm's friction law: the problem leaves it out (see ``SwingUpProblem``)."""
+        pr = self.problem
+        self.problem = SwingUpProblem(
+            pr.model, pr.dt, pr.limit, pr.weights, friction=True, arm_compensated=True
+        )
+        self.reset()
+
+    def _nonlinear(self, x: np.ndarray, iters: int) -> None:
+        """Box-FDDP on the nonlinear knots from ``x`` (the first sample, or no compiled knot)."""
         crocoddyl = _crocoddyl()
-        x = np.asarray(x, float).reshape(4)
         shooting = self.problem.shooting(x, self.horizon)
         solver = crocoddyl.SolverBoxFDDP(shooting)
         solver.th_stop = STOP_TOLERANCE
         if self._us is None:
             xs0 = list(_straight_line(x, self.horizon))
             us0 = [np.zeros(1) for _ in range(self.horizon)]
-            iters = self.first_iter
         else:
             assert self._xs is not None  # set with self._us
             us0 = self._us[1:] + [self._us[-1]]
             xs0 = [x] + self._xs[2:] + [self._xs[-1]]
-            iters = self.max_iter
-        t0 = time.perf_counter()
         solver.solve(xs0, us0, iters, False)
-        self.solve_times.append(time.perf_counter() - t0)
         self._xs = [np.array(v) for v in solver.xs]
         self._us = [np.array(v) for v in solver.us]
+        self._gains = np.array([np.asarray(v).reshape(4) for v in solver.K])
+
+    def _lq_problem(self) -> Any:
+        """The horizon's C++ LQ knots, their shooting problem and solver (built once, updated per sample)."""
+        if self._lq is None:
+            crocoddyl = _crocoddyl()
+            box = self.problem.box
+            running = []
+            for _ in range(self.horizon):
+                m = crocoddyl.ActionModelLQR(4, 1)
+                m.u_lb, m.u_ub = np.array([-box]), np.array([box])
+                running.append(m)
+            terminal = crocoddyl.ActionModelLQR(4, 1)
+            shooting = crocoddyl.ShootingProblem(np.zeros(4), running, terminal)
+            solver = crocoddyl.SolverBoxFDDP(shooting)
+            solver.th_stop = STOP_TOLERANCE
+            self._lq = (running, terminal, shooting, solver)
+        return self._lq
+
+    def _real_time_iteration(self, x: np.ndarray) -> None:
+        """One Gauss-Newton step of the horizon from the measured ``x`` (see the module docstring)."""
+        assert self._us is not None and self._xs is not None
+        pr, w = self.problem, self.weights
+        kernel = pr.kernel
+        assert kernel is not None  # checked by the caller
+        # the warm start: the previous plan shifted by one knot (multiple shooting: its states, not a
+        # rollout; an open-loop rollout of a swing-up drifts off the plan), the first the measured one
+        X = np.array([x] + self._xs[2:] + [self._xs[-1]])
+        us = np.array([float(u[0]) for u in self._us[1:]] + [float(self._us[-1][0])])
+        Xn, F = kernels.knots(kernel.params, X, us, self.ts)
+        running, terminal, shooting, solver = self._lq_problem()
+        dt = self.ts
+        wx_run = dt * np.asarray(w.state, float)
+        r_u = np.zeros(1)
+        R = np.array([[2.0 * dt * w.control / pr.box**2]])
+        N = np.zeros((4, 1))
+        G, H, g, h = running[0].G, running[0].H, running[0].g, running[0].h
+        for k, m in enumerate(running):
+            A, B = F[k, :, :4], F[k, :, 4:]
+            f = Xn[k] - A @ X[k] - B[:, 0] * us[k]
+            Q, q = _gauss_newton(X[k], wx_run)
+            m.setLQR(A, B, Q, R, N, G, H, f, q, r_u, g, h)
+        Q, q = _gauss_newton(X[-1], np.asarray(w.terminal, float))
+        terminal.setLQR(np.eye(4), np.zeros((4, 1)), Q, np.zeros((1, 1)), N, G, H, np.zeros(4), q, r_u, g, h)
+        shooting.x0 = x
+        solver.solve(list(X), [np.array([v]) for v in us], self.max_iter, False)
+        self._xs = [np.array(v) for v in solver.xs]
+        self._us = [np.array(v) for v in solver.us]
+
+    def __call__(self, t: float, x: np.ndarray) -> float:
+        """Arm torque [N m]: the first input of the horizon's solution from the measured ``x``."""
+        x = np.asarray(x, float).reshape(4)
+        t0 = time.perf_counter()
+        if self._us is None:
+            self._nonlinear(x, self.first_iter)
+        elif self.problem.kernel is None:
+            self._nonlinear(x, self.max_iter)
+        else:
+            self._real_time_iteration(x)
+        self.solve_times.append(time.perf_counter() - t0)
+        assert self._us is not None
         return float(self._us[0][0])
+
+
+def _gauss_newton(x: np.ndarray, wx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(Q, q)`` of the knot cost ``sum_i wx_i r_i(x)^2`` expanded at ``x`` in absolute coordinates.
+
+    ``r = (theta_arm, 2 sin(theta_pend / 2), dtheta_arm, dtheta_pend)``; the Gauss-Newton Hessian is
+    ``2 diag(wx J^2)`` with ``J = dr/dx`` diagonal, the gradient ``2 wx r J``, so that
+    ``1/2 y' Q y + q' y`` matches the cost to second order at ``y = x`` (up to a constant).
+    """
+    r = np.array((x[0], 2.0 * math.sin(0.5 * x[1]), x[2], x[3]))
+    jac = np.array((1.0, math.cos(0.5 * x[1]), 1.0, 1.0))
+    hess = 2.0 * wx * jac * jac
+    return np.diag(hess), 2.0 * wx * r * jac - hess * x
 
 
 class NMPC(Supervisor):

@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from furuta_pin.controllers import optimal_kernels as kernels
 from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.supervisor import DEFAULT_REGION, CatchRegion, Supervisor
 from furuta_pin.errors import ControllerError
@@ -275,7 +276,7 @@ def _knot_model_class() -> type[Any]:
                 self._cost(data, x, 0.0)
                 return
             ua = float(u[0])
-            data.xnext[:] = self._spec.step(x, ua, self._dt)  # type: ignore[attr-defined]
+            data.xnext[:] = self._spec.knot(x, ua, False)[0]  # type: ignore[attr-defined]
             self._cost(data, x, ua)
 
         def calcDiff(self, data: object, x: np.ndarray, u: np.ndarray | None = None) -> None:
@@ -287,9 +288,10 @@ def _knot_model_class() -> type[Any]:
             data.Lx[:] = w * r * J  # type: ignore[attr-defined]
             data.Lxx[:, :] = np.diag(w * J * J)  # type: ignore[attr-defined]
             if running:
-                Fx, Fu = self._spec.step_jacobians(x, ua, self._dt)
-                data.Fx[:, :] = Fx  # type: ignore[attr-defined]
-                data.Fu[:] = Fu.reshape(data.Fu.shape)  # type: ignore[attr-defined]
+                F = self._spec.knot(x, ua, True)[1]
+                assert F is not None  # asked for
+                data.Fx[:, :] = F[:, :4]  # type: ignore[attr-defined]
+                data.Fu[:] = F[:, 4:].reshape(data.Fu.shape)  # type: ignore[attr-defined]
                 data.Lu[0] = 2.0 * self._scale * self._wu * ua  # type: ignore[attr-defined]
                 data.Luu[...] = 2.0 * self._scale * self._wu  # type: ignore[attr-defined]
             else:
@@ -341,6 +343,13 @@ class SwingUpProblem:
         if [m.idx_v for m in model._maps] != [0, 1]:
             raise ControllerError(f"{model!r}: expected the arm and pendulum velocities at indices 0 and 1")
         self._tau_buf = np.zeros(2)
+        #: the compiled knot (``None``: the Pinocchio path below), see :mod:`controllers.optimal_kernels`
+        self.kernel = kernels.knot_kernel(
+            model, self.coulomb, self.viscous, self.smoothing, self.pend_damping
+        )
+        self._scratch = np.empty((9, 4, 5))
+        self._jac = np.empty((4, 5))
+        self._out = np.empty(4)
         cls = _knot_model_class()
         self._running = cls(self, np.asarray(weights.state), weights.control / self.box**2, self.dt)
         self._terminal = cls(self, np.asarray(weights.terminal), 0.0, 0.0)
@@ -394,7 +403,30 @@ class SwingUpProblem:
         return fx, A, B
 
     def step(self, x: np.ndarray, u: float, h: float) -> np.ndarray:
-        """One RK4 step of length ``h`` [s] under the held torque ``u``."""
+        """One RK4 step of length ``h`` [s] under the held torque ``u`` (compiled where exact)."""
+        if self.kernel is not None:
+            return kernels.step(self.kernel.params, x, u, h)
+        return self.pin_step(x, u, h)
+
+    def step_jacobians(self, x: np.ndarray, u: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(d x_next / d x, d x_next / d u)`` of :meth:`step` (compiled where exact)."""
+        if self.kernel is not None:
+            return kernels.step_jacobians(self.kernel.params, x, u, h)
+        return self.pin_step_jacobians(x, u, h)
+
+    def knot(self, x: np.ndarray, u: float, jacobians: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """``x_next`` of one knot and, with ``jacobians``, ``d x_next / d(x, u)`` (4, 5); buffers reused."""
+        if self.kernel is not None:
+            kernels._step(self.kernel.params, x, u, self.dt, self._out, self._jac, jacobians, self._scratch)
+            return self._out, (self._jac if jacobians else None)
+        x_next = self.pin_step(x, u, self.dt)
+        if not jacobians:
+            return x_next, None
+        Fx, Fu = self.pin_step_jacobians(x, u, self.dt)
+        return x_next, np.column_stack((Fx, Fu))
+
+    def pin_step(self, x: np.ndarray, u: float, h: float) -> np.ndarray:
+        """One RK4 step of length ``h`` [s] under the held torque ``u``, through Pinocchio's ABA."""
         k1 = self.f(x, u)
         k2 = self.f(x + 0.5 * h * k1, u)
         k3 = self.f(x + 0.5 * h * k2, u)
@@ -402,8 +434,8 @@ class SwingUpProblem:
         x_next: np.ndarray = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         return x_next
 
-    def step_jacobians(self, x: np.ndarray, u: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(d x_next / d x, d x_next / d u)`` of :meth:`step`, by the chain rule through the stages."""
+    def pin_step_jacobians(self, x: np.ndarray, u: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(d x_next / d x, d x_next / d u)`` of :meth:`pin_step`, by the chain rule through the stages."""
         eye = np.eye(4)
         k1, A1, B1 = self.f_jacobians(x, u)
         k2, A2, B2 = self.f_jacobians(x + 0.5 * h * k1, u)
