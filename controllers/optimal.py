@@ -57,6 +57,7 @@ from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.model.friction import LuGreParams
 from furuta_pin.model.linear import dlqr_gain, linearise, zoh
+from furuta_pin.plant.sensors import Sensor, SensorConfig
 from furuta_pin.validate import require_number
 
 __all__ = [
@@ -89,7 +90,7 @@ KNOT_PERIOD = 0.01  # [s]
 #: A knot is at most this fraction of the rig's fastest time scale (:func:`time_scale`): RK4 knots
 #: coarser than that describe a plan the sampled loop does not follow (on Acosta's 15 N m rig,
 #: 10 ms knots put the pendulum 40 rad/s off the plan after one knot and the swing diverges).
-KNOT_RESOLUTION = 0.1  # [1]
+KNOT_RESOLUTION = 0.15  # [1]
 
 #: The box on a rig that declares no torque limit, in units of ``m1 g l1`` (the largest
 #: gravity torque on the pendulum): a minimum-time swing-up needs a finite box.
@@ -121,6 +122,15 @@ SEARCH_RESOLUTION = 0.05
 
 #: The longest horizon the minimum-time search tries [s].
 MAX_SEARCH_TIME = 6.0  # [s]
+
+#: Margins over the minimum-time horizon the optimal swing-up tries, as fractions of it: the first
+#: whose plan the sampled loop holds (:meth:`OptimalSwingUp.holds`) is tracked. A minimum-time plan
+#: uses the box almost throughout and leaves the feedback little torque to absorb a delay.
+MARGIN_LADDER = (0.1, 0.2, 0.3, 0.45, 0.6)  # [1]
+
+#: The closed-loop check's pendulum tolerance [rad] and the time it must hold it [s].
+HOLD_TOL = 0.05  # [rad]
+HOLD_TIME = 0.5  # [s]
 
 
 class HorizonError(ControllerError):
@@ -206,7 +216,8 @@ def knot_hold(ts: float, model: FurutaModel | None = None, limit: float | None =
     """Samples per knot (at least 1): the knot is within :data:`KNOT_PERIOD` and the resolution.
 
     Given the model and the torque limit [N m], the knot is also within :data:`KNOT_RESOLUTION` of
-    :func:`time_scale`: 1 on the default rig (10 ms) and on Acosta's (1 ms, 15 N m: a 2.2 ms time scale).
+    :func:`time_scale`: 1 sample on the default rig (10 ms), 3 on Acosta's (1 ms samples, a 2.2 ms
+    time scale under its 15 N m), 2 on Kasahara's (5 ms), 5 on the QUBE's (2 ms).
     """
     longest = KNOT_PERIOD
     if model is not None and limit is not None:
@@ -905,6 +916,7 @@ class OptimalSwingUp(Supervisor):
             self.limit,
             self.weights,
             self.arm_compensated,
+            self.delay,
         )
 
     def compensate_arm_friction(self) -> None:
@@ -934,12 +946,7 @@ class OptimalSwingUp(Supervisor):
         }
         if self.horizon is None:
             best = minimum_horizon(self.model, x0, **kw)  # type: ignore[arg-type]
-            extra = (
-                max(1, int(round(0.1 * best.n))) if self.margin is None else int(round(self.margin / best.dt))
-            )
-            traj = plan(self.model, x0, best.n + extra, init=best.u, **kw) if extra else best  # type: ignore[arg-type]
-            if not traj.reached:
-                traj = best
+            traj = self._accepted(x0, best, kw)
         else:
             knots = int(math.ceil(self.horizon / knot_hold(self.ts, self.model, self.limit)))
             traj = plan(self.model, x0, knots, **kw)  # type: ignore[arg-type]
@@ -949,6 +956,76 @@ class OptimalSwingUp(Supervisor):
             _PLANS.pop(next(iter(_PLANS)))
         _PLANS[key] = traj
         return traj
+
+    def _accepted(self, x0: np.ndarray, best: Trajectory, kw: dict[str, object]) -> Trajectory:
+        """The minimum-time plan plus the shortest margin whose tracking the sampled loop holds.
+
+        With ``margin`` given, that margin. Otherwise the margins :data:`MARGIN_LADDER` (fractions of
+        the minimum horizon) are tried in turn, each plan warm-started from the minimum-time one, and
+        the first that :meth:`holds` (the closed loop with the delay and the encoders, caught and
+        balanced) is taken; if none does, the first that reaches (logged).
+        """
+        ladder = MARGIN_LADDER if self.margin is None else (self.margin / best.duration,)
+        first: Trajectory | None = None
+        for frac in ladder:
+            extra = max(1, int(round(frac * best.n))) if frac > 0 else 0
+            traj = plan(self.model, x0, best.n + extra, init=best.u, **kw) if extra else best  # type: ignore[arg-type]
+            if not traj.reached:
+                continue
+            first = first or traj
+            if self.margin is not None or self.holds(traj, x0):
+                return traj
+        logger.warning(
+            "no margin up to %g of the minimum horizon gives a plan the sampled loop holds; tracking the first",
+            ladder[-1],
+        )
+        return first or best
+
+    def holds(self, traj: Trajectory, x0: np.ndarray) -> bool:
+        """Whether the sampled loop tracks ``traj`` into the catch window and balances after it.
+
+        The check runs on the optimiser's own model (:class:`SwingUpProblem`'s knots, integrated at
+        substeps of at most 1 ms) with what the loop adds: the rig's encoders (backward-difference
+        rates), the torque limit, :attr:`delay` samples of input delay; the tracker hands over to
+        the stabiliser in the catch window (latched). It holds when the pendulum is within
+        :data:`HOLD_TOL` of the upright over the last :data:`HOLD_TIME` of the plan's horizon plus
+        twice that time.
+        """
+        problem = SwingUpProblem(self.model, self.ts, self.limit, self.weights, True, self.arm_compensated)
+        counts = self.model.rig.counts_per_rev if self.model.rig is not None else None
+        sensor = Sensor(SensorConfig(counts_per_rev=counts, velocity="backward"), self.ts)
+        tracker = TrajectoryTracker(traj, self.ts, self.delay)
+        loop = Supervisor(tracker, self.stabiliser, catch=self.region, fallback=None, name="check")
+        loop.reset()
+        sensor.reset(x0)
+        sub = max(1, int(math.ceil(self.ts / 1e-3 - 1e-9)))
+        h = self.ts / sub
+        queue: deque[float] = deque([0.0] * self.delay)
+        x = np.asarray(x0, float).copy()
+        n = int(math.ceil((traj.duration + 2.0 * HOLD_TIME) / self.ts))
+        errors = []
+        try:
+            for i in range(n):
+                u = min(max(float(loop(i * self.ts, sensor.measure(x))), -self.limit), self.limit)
+                queue.append(u)
+                u_applied = queue.popleft()
+                for _ in range(sub):
+                    x = problem.step(x, u_applied, h)
+                errors.append(abs((x[1] + math.pi) % (2.0 * math.pi) - math.pi))
+                if not np.all(np.isfinite(x)):
+                    return False
+        finally:
+            self.stabiliser.reset()
+        last = errors[-int(math.ceil(HOLD_TIME / self.ts)) :]
+        return loop.t_catch is not None and max(last) < HOLD_TOL
+
+    def set_delay(self, delay: int) -> None:
+        """The loop's input delay [samples]: the tracker predicts over it and the plan's check runs with it."""
+        if int(delay) != delay or delay < 0:
+            raise ControllerError(f"delay must be a whole number of samples >= 0, got {delay!r}")
+        if int(delay) != self.delay:
+            self.delay = int(delay)
+            self._planned = False
 
     def prepare(self, x0: np.ndarray) -> None:
         """Plan from the start state now (the simulator's scenario calls this before the run)."""

@@ -373,6 +373,9 @@ def _build(
         raise
     if supervisor_of(controller) is not None and d.torque_limit < need:
         raise refused
+    set_delay = getattr(controller, "set_delay", None)
+    if callable(set_delay):  # a law that plans (optimal) predicts over the loop's delay
+        set_delay(sc.delay)
     prepare = getattr(controller, "prepare", None)
     if callable(prepare):  # a plan from the start state: an unreachable horizon fails here, before the run
         prepare(np.array(sc.x0, dtype=float))
