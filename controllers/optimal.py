@@ -124,13 +124,16 @@ SEARCH_RESOLUTION = 0.05
 MAX_SEARCH_TIME = 6.0  # [s]
 
 #: Margins over the minimum-time horizon the optimal swing-up tries, as fractions of it: the first
-#: whose plan the sampled loop holds (:meth:`OptimalSwingUp.holds`) is tracked. A minimum-time plan
-#: uses the box almost throughout and leaves the feedback little torque to absorb a delay.
-MARGIN_LADDER = (0.1, 0.2, 0.3, 0.45, 0.6)  # [1]
+#: whose plan reaches and the sampled loop holds (:meth:`OptimalSwingUp.holds`) is tracked. A
+#: minimum-time plan uses the box almost throughout and leaves the feedback little torque to absorb
+#: a delay; 10 % is tried first, then none (a longer plan's solve can miss where the shortest did not).
+MARGIN_LADDER = (0.1, 0.0, 0.2, 0.3, 0.45, 0.6)  # [1]
 
-#: The closed-loop check's pendulum tolerance [rad] and the time it must hold it [s].
+#: The closed-loop check's pendulum tolerance [rad], the time it must hold it [s], and how long
+#: after the plan's end the check runs [s] (the simulator's balance test: 0.05 rad over the last 2 s).
 HOLD_TOL = 0.05  # [rad]
 HOLD_TIME = 0.5  # [s]
+HOLD_AFTER = 2.0  # [s]
 
 
 class HorizonError(ControllerError):
@@ -977,7 +980,7 @@ class OptimalSwingUp(Supervisor):
                 return traj
         logger.warning(
             "no margin up to %g of the minimum horizon gives a plan the sampled loop holds; tracking the first",
-            ladder[-1],
+            max(ladder),
         )
         return first or best
 
@@ -986,14 +989,16 @@ class OptimalSwingUp(Supervisor):
 
         The check runs on the optimiser's own model (:class:`SwingUpProblem`'s knots, integrated at
         substeps of at most 1 ms) with what the loop adds: the rig's encoders (backward-difference
-        rates), the torque limit, :attr:`delay` samples of input delay; the tracker hands over to
+        rates; exact rates where the loop compensates the arm's friction, whose observer estimates
+        them), the torque limit, :attr:`delay` samples of input delay; the tracker hands over to
         the stabiliser in the catch window (latched). It holds when the pendulum is within
         :data:`HOLD_TOL` of the upright over the last :data:`HOLD_TIME` of the plan's horizon plus
-        twice that time.
+        :data:`HOLD_AFTER`.
         """
         problem = SwingUpProblem(self.model, self.ts, self.limit, self.weights, True, self.arm_compensated)
         counts = self.model.rig.counts_per_rev if self.model.rig is not None else None
-        sensor = Sensor(SensorConfig(counts_per_rev=counts, velocity="backward"), self.ts)
+        rates = "exact" if self.arm_compensated else "backward"
+        sensor = Sensor(SensorConfig(counts_per_rev=counts, velocity=rates), self.ts)
         tracker = TrajectoryTracker(traj, self.ts, self.delay)
         loop = Supervisor(tracker, self.stabiliser, catch=self.region, fallback=None, name="check")
         loop.reset()
@@ -1002,7 +1007,7 @@ class OptimalSwingUp(Supervisor):
         h = self.ts / sub
         queue: deque[float] = deque([0.0] * self.delay)
         x = np.asarray(x0, float).copy()
-        n = int(math.ceil((traj.duration + 2.0 * HOLD_TIME) / self.ts))
+        n = int(math.ceil((traj.duration + HOLD_AFTER) / self.ts))
         errors = []
         try:
             for i in range(n):

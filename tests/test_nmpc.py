@@ -25,6 +25,35 @@ def test_sim_nmpc_catches_balances_and_reports_solve_times(tmp_path, capsys):
     assert rep["fits_in_period"] == (rep["solve_max_s"] <= 0.01)
 
 
+def test_lq_knots_are_the_nonlinear_knots_linearisation():
+    """The real-time iteration's C++ LQ problem gives the same Box-FDDP direction as the nonlinear knots at one candidate."""
+    import crocoddyl
+
+    from furuta_pin.controllers import optimal_kernels as kernels
+
+    m = load_model("hernandez_guzman")
+    mpc = NMPCSwingUp(m, 30, max_iter=0, first_iter=20)
+    x0 = np.array([0.1, 2.9, 0.5, -0.3])
+    mpc(0.0, x0)  # the cold solve
+    mpc(0.01, x0)  # zero LQ iterations: the LQ knots are set up at the shifted candidate
+    running, terminal, shooting, solver = mpc._lq_problem()
+    X = np.array(mpc._xs)
+    us = [np.array([float(u[0])]) for u in mpc._us]
+    # the nonlinear knots at the same (multiple-shooting) candidate
+    ref = crocoddyl.SolverBoxFDDP(mpc.problem.shooting(x0, 30))
+    for s in (solver, ref):
+        s.preg = s.dreg = 1e-9  # the same regularisation (a solve leaves its own)
+        s.setCandidate(list(X), us, False)
+        s.computeDirection(True)
+    K1, K2 = (np.array([np.asarray(v).reshape(4) for v in s.K]) for s in (solver, ref))
+    k1, k2 = (np.array([float(np.asarray(v).reshape(-1)[0]) for v in s.k]) for s in (solver, ref))
+    np.testing.assert_allclose(K1, K2, rtol=0, atol=1e-9 * np.abs(K2).max())
+    np.testing.assert_allclose(k1, k2, rtol=0, atol=1e-9 * max(1.0, np.abs(k2).max()))
+    # and the knots' next states are the compiled RK4 of each knot
+    Xn, _ = kernels.knots(mpc.problem.kernel.params, X, np.array([u[0] for u in us]), 0.01)
+    np.testing.assert_allclose(Xn[3], mpc.problem.step(X[3], us[3][0], 0.01), atol=1e-15)
+
+
 def test_warm_start_shifts_the_previous_solution():
     """The second solve starts from the first solution shifted by one knot (its inputs u_1.. u_N-1, u_N-1)."""
     m = load_model("hernandez_guzman")

@@ -1,4 +1,4 @@
-"""The optimal swing-up: its knot dynamics and derivatives, the TVLQR recursion, the box, the CLI."""
+"""The optimal swing-up: its knot dynamics and derivatives, the TVLQR recursion, the box, the CLI, every preset."""
 
 import json
 import math
@@ -9,11 +9,16 @@ import pytest
 pytest.importorskip("crocoddyl")
 
 from furuta_pin.controllers.optimal import (  # noqa: E402
+    KNOT_PERIOD,
+    KNOT_RESOLUTION,
     TARGET,
     HorizonError,
     SwingUpProblem,
     _tracking_weights,
+    box_limit,
+    knot_hold,
     plan,
+    time_scale,
     tvlqr_gains,
     upright_gain,
 )
@@ -46,6 +51,40 @@ def test_knot_jacobians_match_central_differences(rig):
         Fud = (pr.step(x, u + eps, 0.01) - pr.step(x, u - eps, 0.01)) / (2 * eps)
         np.testing.assert_allclose(Fx, Fd, atol=1e-6 * (1 + np.abs(Fd).max()))
         np.testing.assert_allclose(Fu, Fud, atol=1e-6 * (1 + np.abs(Fud).max()))
+
+
+PRESETS = ["hernandez_guzman", "acosta", "kasahara", "qube_servo2"]
+
+
+@pytest.mark.parametrize("rig", PRESETS)
+def test_compiled_knot_equals_the_pinocchio_knot(rig):
+    """The compiled knot (lumped dynamics) and its Jacobians equal the RK4 of Pinocchio's ABA with the smoothed friction to 1e-12."""
+    m = load_model(rig)
+    pr = SwingUpProblem(m, 0.005, box_limit(m))
+    assert pr.kernel is not None and pr.kernel.max_rel_error < 1e-12
+    rng = np.random.default_rng(7)
+    for _ in range(4):
+        x = np.concatenate((rng.uniform(-3.0, 3.0, 2), rng.normal(0.0, 4.0, 2)))
+        u = float(rng.uniform(-1.0, 1.0) * pr.box)
+        ref = pr.pin_step(x, u, 0.005)
+        np.testing.assert_allclose(pr.step(x, u, 0.005), ref, rtol=0, atol=1e-12 * (1 + np.abs(ref).max()))
+        (Fx, Fu), (Rx, Ru) = pr.step_jacobians(x, u, 0.005), pr.pin_step_jacobians(x, u, 0.005)
+        np.testing.assert_allclose(Fx, Rx, rtol=0, atol=1e-12 * np.abs(Rx).max())
+        np.testing.assert_allclose(Fu, Ru, rtol=0, atol=1e-12 * np.abs(Ru).max())
+
+
+@pytest.mark.parametrize("rig", PRESETS)
+def test_knot_hold_resolves_the_rigs_time_scale(rig):
+    """A knot is the most samples within 10 ms and within KNOT_RESOLUTION of the rig's time scale (at least one sample)."""
+    m = load_model(rig)
+    ts, lim = m.rig.ts, box_limit(m)
+    hold = knot_hold(ts, m, lim)
+    longest = min(KNOT_PERIOD, KNOT_RESOLUTION * time_scale(m, lim))
+    assert hold >= 1 and (hold == 1 or hold * ts <= longest + 1e-12) and (hold + 1) * ts > longest
+    # the torque time scale is sqrt(det M / (M22 u_max)) at upright: the arm's reduced inertia over the limit
+    M = m.mass_matrix(np.zeros(2))
+    t_u = math.sqrt((M[0, 0] - M[0, 1] ** 2 / M[1, 1]) / lim)
+    assert time_scale(m, lim) <= t_u * (1 + 1e-12)
 
 
 def test_knot_is_the_simulators_rk4_step(model):
@@ -92,7 +131,7 @@ def test_sim_optimal_catches_before_the_energy_law(tmp_path, capsys):
     """`sim --controller optimal --json` (encoders, ZOH, torque limit) catches within 1.4 s, balances, holds the limit."""
     from furuta_pin.sim.__main__ import main
 
-    assert main(["--controller", "optimal", "--json", "--duration", "4", "--out", str(tmp_path)]) == 0
+    assert main(["--controller", "optimal", "--json", "--duration", "3", "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["caught"] and out["t_catch"] < 1.4 and out["balanced"]
     assert out["max_abs_torque"] <= 0.092 + 1e-12 and out["quantise"] is True
@@ -122,14 +161,52 @@ def test_unreachable_under_a_tiny_limit_says_none():
     assert exc.value.shortest is None
 
 
-def test_sim_optimal_with_an_input_delay(tmp_path, capsys):
-    """With a one-sample input delay and a 0.8 s horizon (encoders, limit on) the tracked swing catches and balances."""
+def test_sim_optimal_min_time_with_an_input_delay(tmp_path, capsys):
+    """With a one-sample input delay the minimum-time swing-up (encoders, limit on) still catches within 1.4 s and balances.
+
+    The bare minimum-time plan does not survive the delay; the accepted margin is the shortest the
+    sampled loop is checked to hold, so the horizon is longer than the delay-free one (0.55 s).
+    """
     from furuta_pin.sim.__main__ import main
 
-    argv = ["--controller", "optimal", "--horizon", "80", "--delay", "1", "--json", "--duration", "4"]
+    argv = ["--controller", "optimal", "--delay", "1", "--json", "--duration", "4"]
     assert main([*argv, "--out", str(tmp_path)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["caught"] and out["t_catch"] < 1.4 and out["balanced"]
+    assert 0.55 < out["controller_report"]["horizon_s"] < 1.4
+
+
+def test_acosta_optimal_holds_under_lugre_with_compensation(tmp_path, capsys):
+    """On acosta (LuGre arm, its compensation on, encoders, 15 N m) the optimal swing-up catches within 1.4 s and balances.
+
+    The compensation cancels the arm's friction, so the plan leaves it out (planning with it counted
+    the friction twice and the arm ran away at hundreds of rad/s).
+    """
+    from furuta_pin.sim.__main__ import main
+
+    argv = ["--rig", "acosta", "--controller", "optimal", "--json", "--duration", "5"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["compensation"] is True and out["quantise"] is True
+    assert out["caught"] and out["t_catch"] < 1.4 and out["balanced"]
+    assert out["max_abs_torque"] <= 15.0 + 1e-9
+
+
+def test_compensation_tells_the_planner_to_leave_the_arm_friction_out():
+    """Wrapping the optimal swing-up in the LuGre compensation makes its problem drop the arm law (pendulum damping kept)."""
+    from furuta_pin.controllers.friction_compensation import FrictionCompensated
+    from furuta_pin.controllers.optimal import OptimalSwingUp
+    from furuta_pin.controllers.registry import default_lqr
+
+    m = load_model("acosta")
+    ctrl = OptimalSwingUp(m, default_lqr(m))
+    assert ctrl.arm_compensated is False
+    FrictionCompensated(ctrl, m.rig.arm_friction, m.rig.ts)
+    assert ctrl.arm_compensated is True
+    free = SwingUpProblem(m, 0.003, 15.0, arm_compensated=True)
+    full = SwingUpProblem(m, 0.003, 15.0)
+    assert free.coulomb == 0.0 and free.viscous == 0.0 and free.pend_damping == full.pend_damping > 0.0
+    assert full.coulomb == pytest.approx(np.mean(m.rig.arm_friction.tau_c))
 
 
 def test_design_trajopt_writes_the_trajectory(capsys):
