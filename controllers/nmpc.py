@@ -245,6 +245,10 @@ class NMPC(Supervisor):
         self.mpc = NMPCSwingUp(model, n, ts=ts_, **kwargs)  # type: ignore[arg-type]
         super().__init__(self.mpc, stabiliser, catch=catch, fallback=fallback, name="nmpc")
 
+    def compensate_arm_friction(self) -> None:
+        """The loop cancels the arm's friction law: the horizon's problem leaves it out."""
+        self.mpc.compensate_arm_friction()
+
     def report(self) -> dict[str, object]:
         """Solve time per sample: median and maximum [s], the period, and whether it fits."""
         st = np.array(self.mpc.solve_times)

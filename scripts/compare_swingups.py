@@ -4,8 +4,9 @@ For each rig and controller: the catch time and peak torque of the default start
 ``x0 = (0, pi - 0.1, 0, 0)``, and the share of the standard grid of starts
 ``(0, pi + a, 0, r)``, ``a`` in ``linspace(-0.5, 0.5, n)``, ``r`` in ``linspace(-2, 2, n)``
 (docs/simulation.md), that ends balanced (``|theta_pend| < 0.05 rad`` over the last 2 s). Every run
-is the simulator's loop with the rig's encoders, backward-difference rates, torque limit and declared
-friction, at the rig's sample period.
+is ``python -m furuta_pin.sim``'s scenario: the rig's encoders, backward-difference rates, torque limit,
+drive and declared friction (with the LuGre compensation where the rig declares LuGre), at the rig's
+sample period.
 
 Run ``python scripts/compare_swingups.py`` (``--grid 3 --duration 8`` by default; ``--rigs`` and
 ``--controllers`` to choose); prints a Markdown table and writes JSON next to ``--out``.
@@ -23,34 +24,34 @@ from pathlib import Path
 import numpy as np
 
 from furuta_pin.description.rig import preset_names
-from furuta_pin.sim.scenario import DEFAULT_X0, Scenario, balanced, build, plant_components, supervisor_of
-from furuta_pin.sim.simulator import Plant, Simulator
+from furuta_pin.model.dynamics import FurutaModel, load_model
+from furuta_pin.sim.scenario import DEFAULT_X0, Scenario, run_scenario
 
 ENERGY_LAWS = ("textbook_window", "astrom", "speed_gradient")
 DEFAULT_CONTROLLERS = (*ENERGY_LAWS, "optimal", "nmpc")
 
 
-def run_one(rig: str, controller: str, x0: tuple[float, ...], duration: float) -> dict[str, object]:
-    """One run: catch time, peak torque, balanced."""
+def run_one(
+    rig: str, controller: str, x0: tuple[float, ...], duration: float, model: FurutaModel
+) -> dict[str, object]:
+    """One run as ``python -m furuta_pin.sim`` makes it: catch time, peak torque, balanced.
+
+    The peak is the applied arm torque [N m] (``km`` times the peak current on a voltage-driven rig).
+    """
     sc = Scenario(rig=rig, controller=controller, x0=x0, duration=duration)  # type: ignore[arg-type]
-    model, ctrl, cfg, sensors = build(sc)
-    log = Simulator(Plant(model, plant_components(sc, model)), ctrl, cfg, sensors).run(np.array(x0))
-    sup = supervisor_of(ctrl)
-    return {
-        "t_catch": None if sup is None else sup.t_catch,
-        "peak_torque": float(np.max(np.abs(log.tau))),
-        "balanced": balanced(log),
-    }
+    res = run_scenario(sc, model)
+    return {"t_catch": res.t_catch, "peak_torque": res.max_abs_torque, "balanced": res.balanced}
 
 
 def row(rig: str, controller: str, n: int, duration: float) -> dict[str, object]:
     """The table row of one rig and controller."""
     t0 = time.perf_counter()
-    nominal = run_one(rig, controller, DEFAULT_X0, duration)
+    model = load_model(rig)
+    nominal = run_one(rig, controller, DEFAULT_X0, duration, model)
     ok = []
     for a in np.linspace(-0.5, 0.5, n):
         for r in np.linspace(-2.0, 2.0, n):
-            ok.append(bool(run_one(rig, controller, (0.0, math.pi + a, 0.0, r), duration)["balanced"]))
+            ok.append(bool(run_one(rig, controller, (0.0, math.pi + a, 0.0, r), duration, model)["balanced"]))
     return {
         "rig": rig,
         "controller": controller,
