@@ -997,8 +997,8 @@ class OptimalSwingUp(Supervisor):
         """
         problem = SwingUpProblem(self.model, self.ts, self.limit, self.weights, True, self.arm_compensated)
         counts = self.model.rig.counts_per_rev if self.model.rig is not None else None
-        rates = "exact" if self.arm_compensated else "backward"
-        sensor = Sensor(SensorConfig(counts_per_rev=counts, velocity=rates), self.ts)
+        config = SensorConfig(counts_per_rev=counts, velocity="exact" if self.arm_compensated else "backward")
+        sensor = Sensor(config, self.ts)
         tracker = TrajectoryTracker(traj, self.ts, self.delay)
         loop = Supervisor(tracker, self.stabiliser, catch=self.region, fallback=None, name="check")
         loop.reset()

@@ -223,7 +223,8 @@ def _coefficients(model: FurutaModel) -> np.ndarray:
     m22 = float(np.mean(Ms[:, 1, 1]))
     # g = dV/dq with V = v0 cp + v1 sp + ca (v2 + v3 cp + v4 sp) + sa (v5 + v6 cp + v7 sp)
     ga_, gp_ = np.meshgrid(2.0 * math.pi * np.arange(5) / 5 + 0.3, 2.0 * math.pi * np.arange(5) / 5 + 0.2)
-    rows, rhs = [], []
+    rows: list[tuple[float, ...]] = []
+    rhs: list[float] = []
     for a, p in zip(ga_.ravel(), gp_.ravel()):
         g = model.gravity(np.array((a, p)))
         sa, ca, sp, cp = math.sin(a), math.cos(a), math.sin(p), math.cos(p)
