@@ -112,6 +112,7 @@ class NMPCSwingUp(Controller):
         self._xs: list[np.ndarray] | None = None
         self._us: list[np.ndarray] | None = None
         self._lq: Any = None
+        self._t_last: float | None = None
         self._gains = np.zeros((self.horizon, 4))
         self.solve_times = []
 
@@ -191,6 +192,11 @@ class NMPCSwingUp(Controller):
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Arm torque [N m]: the first input of the horizon's solution from the measured ``x``."""
         x = np.asarray(x, float).reshape(4)
+        if self._t_last is not None and t - self._t_last > 1.5 * self.ts:
+            # called again after the stabiliser held the pendulum for a while (a fallback): the
+            # previous solution is from before the catch, so the horizon is solved cold
+            self._xs = self._us = None
+        self._t_last = t
         t0 = time.perf_counter()
         if self._us is None:
             self._nonlinear(x, self.first_iter)
