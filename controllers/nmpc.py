@@ -30,7 +30,6 @@ gives their median and maximum and whether the maximum fits in the sample period
 from __future__ import annotations
 
 import logging
-import math
 import time
 from typing import Any
 
@@ -177,13 +176,17 @@ class NMPCSwingUp(Controller):
         R = np.array([[2.0 * dt * w.control / pr.box**2]])
         N = np.zeros((4, 1))
         G, H, g, h = running[0].G, running[0].H, running[0].g, running[0].h
+        n = len(running)
+        A_all = np.ascontiguousarray(F[:, :, :4])
+        B_all = np.ascontiguousarray(F[:, :, 4:])
+        f_all = Xn - np.einsum("kij,kj->ki", A_all, X[:n]) - B_all[:, :, 0] * us[:, None]
+        weights = np.vstack((np.tile(wx_run, (n, 1)), np.asarray(w.terminal, float)))
+        Q_all, q_all = _gauss_newton(X[: n + 1], weights)
         for k, m in enumerate(running):
-            A, B = F[k, :, :4], F[k, :, 4:]
-            f = Xn[k] - A @ X[k] - B[:, 0] * us[k]
-            Q, q = _gauss_newton(X[k], wx_run)
-            m.setLQR(A, B, Q, R, N, G, H, f, q, r_u, g, h)
-        Q, q = _gauss_newton(X[-1], np.asarray(w.terminal, float))
-        terminal.setLQR(np.eye(4), np.zeros((4, 1)), Q, np.zeros((1, 1)), N, G, H, np.zeros(4), q, r_u, g, h)
+            m.setLQR(A_all[k], B_all[k], Q_all[k], R, N, G, H, f_all[k], q_all[k], r_u, g, h)
+        terminal.setLQR(
+            np.eye(4), np.zeros((4, 1)), Q_all[n], np.zeros((1, 1)), N, G, H, np.zeros(4), q_all[n], r_u, g, h
+        )
         shooting.x0 = x
         solver.solve(list(X), [np.array([v]) for v in us], self.max_iter, False)
         self._xs = [np.array(v) for v in solver.xs]
@@ -209,17 +212,23 @@ class NMPCSwingUp(Controller):
         return float(self._us[0][0])
 
 
-def _gauss_newton(x: np.ndarray, wx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(Q, q)`` of the knot cost ``sum_i wx_i r_i(x)^2`` expanded at ``x`` in absolute coordinates.
+def _gauss_newton(X: np.ndarray, wx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(Q, q)`` per row of ``X`` (K, 4): the knot cost ``sum_i wx_i r_i(x)^2`` expanded at that state.
 
     ``r = (theta_arm, 2 sin(theta_pend / 2), dtheta_arm, dtheta_pend)``; the Gauss-Newton Hessian is
     ``2 diag(wx J^2)`` with ``J = dr/dx`` diagonal, the gradient ``2 wx r J``, so that
     ``1/2 y' Q y + q' y`` matches the cost to second order at ``y = x`` (up to a constant).
+    ``wx`` is (K, 4), one row of weights per state. Returns (K, 4, 4) and (K, 4).
     """
-    r = np.array((x[0], 2.0 * math.sin(0.5 * x[1]), x[2], x[3]))
-    jac = np.array((1.0, math.cos(0.5 * x[1]), 1.0, 1.0))
+    r = X.copy()
+    r[:, 1] = 2.0 * np.sin(0.5 * X[:, 1])
+    jac = np.ones_like(X)
+    jac[:, 1] = np.cos(0.5 * X[:, 1])
     hess = 2.0 * wx * jac * jac
-    return np.diag(hess), 2.0 * wx * r * jac - hess * x
+    Q = np.zeros((X.shape[0], 4, 4))
+    idx = np.arange(4)
+    Q[:, idx, idx] = hess
+    return Q, 2.0 * wx * r * jac - hess * X
 
 
 class NMPC(Supervisor):
