@@ -14,8 +14,12 @@ written on the package's own dynamics (:class:`SwingUpProblem`):
 * the cost is ``w_u (u / box)^2`` plus small state terms, and a heavy terminal cost on
   ``(theta_arm, 2 sin(theta_pend / 2), dtheta_arm, dtheta_pend)``, zero at every upright.
 
-Crocoddyl's own ``DifferentialActionModelFreeFwdDynamics`` is not used: in the installed binary
-build (crocoddyl 3.2.1 on pin 4.1) it evaluates the forward dynamics without the model's gravity.
+Crocoddyl's own ``DifferentialActionModelFreeFwdDynamics`` is not used: the installed libcrocoddyl
+3.2.1 was compiled against another Pinocchio (its CMake config asks for pinocchio 3.1) than the
+pin 4.1 it is loaded with, so it reads pin 4.1's ``Model``/``Data`` with the wrong layout (on this
+model: ABA with gravity zero; on Pinocchio's sample manipulator: uninitialised memory), see
+docs/optimal_control.md. The knots are compiled instead (:mod:`controllers.optimal_kernels`,
+checked against Pinocchio's ABA), with this module's Pinocchio path as the reference.
 Writing the knot on ``FurutaModel``'s angles also makes it independent of the Pinocchio joint
 layout (continuous joints, ``nq = 2``, or revolute, ``nq = 1``).
 
@@ -35,7 +39,9 @@ Tracking (:class:`TrajectoryTracker`). The nominal ``(x_k, u_k)`` is tracked by
 linearisation ``(F_x, F_u)`` of the knots (time-varying LQR), ended by the upright's discrete LQR;
 :class:`OptimalSwingUp` hands over to the registry's stabiliser in the supervisor's catch window.
 With an input delay of ``d`` samples the tracker predicts the error ``d`` samples ahead on the
-linearisation from the commands already sent.
+linearisation from the commands already sent; the tracked plan is the minimum-time one plus the
+shortest margin of :data:`MARGIN_LADDER` whose closed loop (delay, encoders, limit)
+:meth:`OptimalSwingUp.holds` checks.
 """
 
 from __future__ import annotations

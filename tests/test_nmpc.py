@@ -66,6 +66,22 @@ def test_warm_start_shifts_the_previous_solution():
     np.testing.assert_array_equal([float(u[0]) for u in mpc._us], first[1:] + [first[-1]])
 
 
+def test_called_back_after_a_gap_it_solves_cold():
+    """Called again after a gap of samples (a fallback from the stabiliser), NMPC solves cold: the same input as a fresh NMPC."""
+    m = load_model("hernandez_guzman")
+    kw = {"max_iter": 0, "first_iter": 15}
+    mpc = NMPCSwingUp(m, 20, **kw)
+    mpc(0.0, np.array([0.0, 3.0, 0.0, 0.0]))
+    mpc(0.01, np.array([0.0, 3.0, 0.1, 0.0]))
+    x = np.array([0.2, 0.4, -1.0, 2.0])
+    u_gap = mpc(0.5, x)
+    u_fresh = NMPCSwingUp(m, 20, **kw)(0.5, x)
+    assert u_gap == pytest.approx(u_fresh, abs=1e-12)
+    shifted = NMPCSwingUp(m, 20, **kw)
+    shifted(0.0, np.array([0.0, 3.0, 0.0, 0.0]))
+    assert shifted(0.01, x) != pytest.approx(u_fresh, abs=1e-6)  # without the gap: the warm start
+
+
 @pytest.mark.parametrize("h", ["1", "0", "-3"])
 def test_horizon_below_two_samples_exits_2(h, tmp_path, capsys):
     """A horizon below 2 samples is bad input: exit 2, one error line naming the horizon."""
