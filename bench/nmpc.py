@@ -3,8 +3,8 @@
 For each horizon ``H`` (samples) the NMPC swing-up (:mod:`furuta_pin.controllers.nmpc`) runs the
 default scenario (textbook rig, encoders, the 0.092 N m limit, Ts = 10 ms) until the catch or
 ``--duration``; every warm-started solve is timed. Printed per horizon: the median and maximum solve
-time [ms], their ratio to the period (target <= 1: the solve fits in the sample), and the
-catch time. The baseline is the period itself, so the ratio is independent of the machine's load
+time [ms], their ratio to the period (target <= 1: the solve fits in the sample), whether the
+median and the maximum fit (``median_fits``, ``fits``), and the catch time. The baseline is the period itself, so the ratio is independent of the machine's load
 only as far as the solve times are; the machine record is in the JSON.
 
 Run ``python bench/nmpc.py`` (``--horizons 40,80`` to choose); JSON goes to ``bench/results/nmpc.json``.
@@ -55,6 +55,7 @@ def run(horizons: list[int], duration: float) -> dict[str, Any]:
                 "median_over_period": rep.get("solve_median_s", math.nan) / cfg.ts,
                 "max_over_period": rep.get("solve_max_s", math.nan) / cfg.ts,
                 "fits": rep.get("fits_in_period", False),
+                "median_fits": rep.get("median_fits_in_period", False),
                 "t_catch": ctrl.t_catch,
                 "balanced": balanced(log),
             }
@@ -85,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         "period_ms",
         "median_over_period",
         "max_over_period",
+        "median_fits",
         "fits",
         "t_catch",
     ]

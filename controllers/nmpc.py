@@ -265,7 +265,7 @@ class NMPC(Supervisor):
         self.mpc.compensate_arm_friction()
 
     def report(self) -> dict[str, object]:
-        """Solve time per sample: median and maximum [s], the period, and whether it fits."""
+        """Solve time per sample: median and maximum [s], the period, and whether each fits in it."""
         st = np.array(self.mpc.solve_times)
         if st.size == 0:
             return {"horizon": self.mpc.horizon, "solves": 0}
@@ -278,4 +278,5 @@ class NMPC(Supervisor):
             "solve_max_s": float(np.max(warm)),
             "period_s": self.mpc.ts,
             "fits_in_period": bool(np.max(warm) <= self.mpc.ts),
+            "median_fits_in_period": bool(np.median(warm) <= self.mpc.ts),
         }

@@ -23,6 +23,7 @@ def test_sim_nmpc_catches_balances_and_reports_solve_times(tmp_path, capsys):
     assert rep["horizon"] == 80 and rep["solves"] == round(out["t_catch"] / 0.01)
     assert 0 < rep["solve_median_s"] <= rep["solve_max_s"]
     assert rep["fits_in_period"] == (rep["solve_max_s"] <= 0.01)
+    assert rep["median_fits_in_period"] == (rep["solve_median_s"] <= 0.01)
 
 
 def test_lq_knots_are_the_nonlinear_knots_linearisation():
@@ -132,6 +133,7 @@ def test_bench_prints_solve_time_against_the_period(tmp_path):
     r = rows[0]
     assert r["horizon"] == 20 and r["period_ms"] == pytest.approx(10.0) and r["solves"] == 11
     assert r["max_over_period"] == pytest.approx(r["max_ms"] / 10.0) and r["fits"] == (r["max_ms"] <= 10.0)
+    assert r["median_fits"] == (r["median_ms"] <= 10.0)
     assert "median_over_period" in proc.stdout
     bad = subprocess.run(
         [sys.executable, str(bench), "--horizons", "1"], capture_output=True, text=True, timeout=120
