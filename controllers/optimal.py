@@ -14,8 +14,12 @@ written on the package's own dynamics (:class:`SwingUpProblem`):
 * the cost is ``w_u (u / box)^2`` plus small state terms, and a heavy terminal cost on
   ``(theta_arm, 2 sin(theta_pend / 2), dtheta_arm, dtheta_pend)``, zero at every upright.
 
-Crocoddyl's own ``DifferentialActionModelFreeFwdDynamics`` is not used: in the installed binary
-build (crocoddyl 3.2.1 on pin 4.1) it evaluates the forward dynamics without the model's gravity.
+Crocoddyl's own ``DifferentialActionModelFreeFwdDynamics`` is not used: the installed libcrocoddyl
+3.2.1 was compiled against another Pinocchio (its CMake config asks for pinocchio 3.1) than the
+pin 4.1 it is loaded with, so it reads pin 4.1's ``Model``/``Data`` with the wrong layout (on this
+model: ABA with gravity zero; on Pinocchio's sample manipulator: uninitialised memory), see
+docs/optimal_control.md. The knots are compiled instead (:mod:`controllers.optimal_kernels`,
+checked against Pinocchio's ABA), with this module's Pinocchio path as the reference.
 Writing the knot on ``FurutaModel``'s angles also makes it independent of the Pinocchio joint
 layout (continuous joints, ``nq = 2``, or revolute, ``nq = 1``).
 
@@ -35,7 +39,9 @@ Tracking (:class:`TrajectoryTracker`). The nominal ``(x_k, u_k)`` is tracked by
 linearisation ``(F_x, F_u)`` of the knots (time-varying LQR), ended by the upright's discrete LQR;
 :class:`OptimalSwingUp` hands over to the registry's stabiliser in the supervisor's catch window.
 With an input delay of ``d`` samples the tracker predicts the error ``d`` samples ahead on the
-linearisation from the commands already sent.
+linearisation from the commands already sent; the tracked plan is the minimum-time one plus the
+shortest margin of :data:`MARGIN_LADDER` whose closed loop (delay, encoders, limit)
+:meth:`OptimalSwingUp.holds` checks.
 """
 
 from __future__ import annotations
@@ -50,12 +56,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from furuta_pin.controllers import optimal_kernels as kernels
 from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.supervisor import DEFAULT_REGION, CatchRegion, Supervisor
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.model.friction import LuGreParams
 from furuta_pin.model.linear import dlqr_gain, linearise, zoh
+from furuta_pin.plant.sensors import Sensor, SensorConfig
 from furuta_pin.validate import require_number
 
 __all__ = [
@@ -69,6 +77,7 @@ __all__ = [
     "TrajectoryTracker",
     "box_limit",
     "knot_hold",
+    "time_scale",
     "minimum_horizon",
     "plan",
     "tvlqr_gains",
@@ -80,9 +89,14 @@ logger = logging.getLogger(__name__)
 _PLAN_CACHE = 64
 _PLANS: dict[tuple[object, ...], Trajectory] = {}
 
-#: Shortest knot period the optimiser uses [s]: on a rig sampled faster, one knot holds
-#: ``hold = round(KNOT_PERIOD / Ts)`` samples (the feedback still runs every sample).
+#: Longest knot period the optimiser uses [s]: on a rig sampled faster, one knot may hold several
+#: samples (the feedback still runs every sample), see :func:`knot_hold`.
 KNOT_PERIOD = 0.01  # [s]
+
+#: A knot is at most this fraction of the rig's fastest time scale (:func:`time_scale`): RK4 knots
+#: coarser than that describe a plan the sampled loop does not follow (on Acosta's 15 N m rig,
+#: 10 ms knots put the pendulum 40 rad/s off the plan after one knot and the swing diverges).
+KNOT_RESOLUTION = 0.15  # [1]
 
 #: The box on a rig that declares no torque limit, in units of ``m1 g l1`` (the largest
 #: gravity torque on the pendulum): a minimum-time swing-up needs a finite box.
@@ -114,6 +128,18 @@ SEARCH_RESOLUTION = 0.05
 
 #: The longest horizon the minimum-time search tries [s].
 MAX_SEARCH_TIME = 6.0  # [s]
+
+#: Margins over the minimum-time horizon the optimal swing-up tries, as fractions of it: the first
+#: whose plan reaches and the sampled loop holds (:meth:`OptimalSwingUp.holds`) is tracked. A
+#: minimum-time plan uses the box almost throughout and leaves the feedback little torque to absorb
+#: a delay; 10 % is tried first, then none (a longer plan's solve can miss where the shortest did not).
+MARGIN_LADDER = (0.1, 0.0, 0.2, 0.3, 0.45, 0.6)  # [1]
+
+#: The closed-loop check's pendulum tolerance [rad], the time it must hold it [s], and how long
+#: after the plan's end the check runs [s] (the simulator's balance test: 0.05 rad over the last 2 s).
+HOLD_TOL = 0.05  # [rad]
+HOLD_TIME = 0.5  # [s]
+HOLD_AFTER = 2.0  # [s]
 
 
 class HorizonError(ControllerError):
@@ -183,9 +209,29 @@ def box_limit(model: FurutaModel, torque_limit: float | None = None) -> float:
     return float(lim)
 
 
-def knot_hold(ts: float) -> int:
-    """Samples per knot: ``max(1, round(KNOT_PERIOD / ts))`` (1 at the default rig's 10 ms)."""
-    return max(1, int(round(KNOT_PERIOD / ts)))
+def time_scale(model: FurutaModel, limit: float) -> float:
+    """The rig's fastest time scale [s]: ``min(sqrt(det M / (M22 u_max)), sqrt(M22 / (m1 g l1)))`` at upright.
+
+    The first is the time the torque limit takes to turn the arm (with the pendulum reacting) by
+    one radian, the second the pendulum's free-fall time; both from the mass matrix at ``q = 0``.
+    """
+    m = model.mass_matrix(np.zeros(2))
+    t_torque = math.sqrt(float(np.linalg.det(m)) / float(m[1, 1]) / limit)
+    t_fall = math.sqrt(float(m[1, 1]) / _weight_moment(model))
+    return min(t_torque, t_fall)
+
+
+def knot_hold(ts: float, model: FurutaModel | None = None, limit: float | None = None) -> int:
+    """Samples per knot (at least 1): the knot is within :data:`KNOT_PERIOD` and the resolution.
+
+    Given the model and the torque limit [N m], the knot is also within :data:`KNOT_RESOLUTION` of
+    :func:`time_scale`: 1 sample on the default rig (10 ms), 3 on Acosta's (1 ms samples, a 2.2 ms
+    time scale under its 15 N m), 2 on Kasahara's (5 ms), 5 on the QUBE's (2 ms).
+    """
+    longest = KNOT_PERIOD
+    if model is not None and limit is not None:
+        longest = min(longest, KNOT_RESOLUTION * time_scale(model, limit))
+    return max(1, int(math.floor(longest / ts + 1e-9)))
 
 
 def _crocoddyl() -> Any:  # crocoddyl, an untyped module
@@ -250,7 +296,7 @@ def _knot_model_class() -> type[Any]:
                 self._cost(data, x, 0.0)
                 return
             ua = float(u[0])
-            data.xnext[:] = self._spec.step(x, ua, self._dt)  # type: ignore[attr-defined]
+            data.xnext[:] = self._spec.knot(x, ua, False)[0]  # type: ignore[attr-defined]
             self._cost(data, x, ua)
 
         def calcDiff(self, data: object, x: np.ndarray, u: np.ndarray | None = None) -> None:
@@ -262,9 +308,10 @@ def _knot_model_class() -> type[Any]:
             data.Lx[:] = w * r * J  # type: ignore[attr-defined]
             data.Lxx[:, :] = np.diag(w * J * J)  # type: ignore[attr-defined]
             if running:
-                Fx, Fu = self._spec.step_jacobians(x, ua, self._dt)
-                data.Fx[:, :] = Fx  # type: ignore[attr-defined]
-                data.Fu[:] = Fu.reshape(data.Fu.shape)  # type: ignore[attr-defined]
+                F = self._spec.knot(x, ua, True)[1]
+                assert F is not None  # asked for
+                data.Fx[:, :] = F[:, :4]  # type: ignore[attr-defined]
+                data.Fu[:] = F[:, 4:].reshape(data.Fu.shape)  # type: ignore[attr-defined]
                 data.Lu[0] = 2.0 * self._scale * self._wu * ua  # type: ignore[attr-defined]
                 data.Luu[...] = 2.0 * self._scale * self._wu  # type: ignore[attr-defined]
             else:
@@ -286,6 +333,9 @@ class SwingUpProblem:
         limit: the torque limit [N m]; the box is ``weights.box_fraction * limit``.
         weights: the cost weights.
         friction: include the rig's declared friction (smoothed) in the optimiser's model.
+        arm_compensated: the loop cancels the arm's friction law (a LuGre compensation, Acosta
+            Fig. 4), so the optimiser leaves it out (the pendulum's damping stays); planning with
+            it would count the friction twice: once in the plan's torques, once in the compensation.
     """
 
     def __init__(
@@ -295,13 +345,14 @@ class SwingUpProblem:
         limit: float,
         weights: OCPWeights = DEFAULT_WEIGHTS,
         friction: bool = True,
+        arm_compensated: bool = False,
     ) -> None:
         self.model = model
         self.dt = require_number("knot period dt [s]", dt, error=ControllerError)
         self.limit = require_number("torque limit [N m]", limit, error=ControllerError)
         self.weights = weights
         self.box = weights.box_fraction * self.limit
-        coulomb, viscous = _arm_friction_terms(model) if friction else (0.0, 0.0)
+        coulomb, viscous = _arm_friction_terms(model) if friction and not arm_compensated else (0.0, 0.0)
         self.coulomb, self.viscous = coulomb, viscous  # [N m], [N m s/rad]
         self.pend_damping = float(model.rig.pend_damping) if (friction and model.rig is not None) else 0.0
         self._friction = bool(self.coulomb or self.viscous or self.pend_damping)
@@ -312,6 +363,13 @@ class SwingUpProblem:
         if [m.idx_v for m in model._maps] != [0, 1]:
             raise ControllerError(f"{model!r}: expected the arm and pendulum velocities at indices 0 and 1")
         self._tau_buf = np.zeros(2)
+        #: the compiled knot (``None``: the Pinocchio path below), see :mod:`controllers.optimal_kernels`
+        self.kernel = kernels.knot_kernel(
+            model, self.coulomb, self.viscous, self.smoothing, self.pend_damping
+        )
+        self._scratch = np.empty((9, 4, 5))
+        self._jac = np.empty((4, 5))
+        self._out = np.empty(4)
         cls = _knot_model_class()
         self._running = cls(self, np.asarray(weights.state), weights.control / self.box**2, self.dt)
         self._terminal = cls(self, np.asarray(weights.terminal), 0.0, 0.0)
@@ -365,7 +423,30 @@ class SwingUpProblem:
         return fx, A, B
 
     def step(self, x: np.ndarray, u: float, h: float) -> np.ndarray:
-        """One RK4 step of length ``h`` [s] under the held torque ``u``."""
+        """One RK4 step of length ``h`` [s] under the held torque ``u`` (compiled where exact)."""
+        if self.kernel is not None:
+            return kernels.step(self.kernel.params, x, u, h)
+        return self.pin_step(x, u, h)
+
+    def step_jacobians(self, x: np.ndarray, u: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(d x_next / d x, d x_next / d u)`` of :meth:`step` (compiled where exact)."""
+        if self.kernel is not None:
+            return kernels.step_jacobians(self.kernel.params, x, u, h)
+        return self.pin_step_jacobians(x, u, h)
+
+    def knot(self, x: np.ndarray, u: float, jacobians: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        """``x_next`` of one knot and, with ``jacobians``, ``d x_next / d(x, u)`` (4, 5); buffers reused."""
+        if self.kernel is not None:
+            kernels._step(self.kernel.params, x, u, self.dt, self._out, self._jac, jacobians, self._scratch)
+            return self._out, (self._jac if jacobians else None)
+        x_next = self.pin_step(x, u, self.dt)
+        if not jacobians:
+            return x_next, None
+        Fx, Fu = self.pin_step_jacobians(x, u, self.dt)
+        return x_next, np.column_stack((Fx, Fu))
+
+    def pin_step(self, x: np.ndarray, u: float, h: float) -> np.ndarray:
+        """One RK4 step of length ``h`` [s] under the held torque ``u``, through Pinocchio's ABA."""
         k1 = self.f(x, u)
         k2 = self.f(x + 0.5 * h * k1, u)
         k3 = self.f(x + 0.5 * h * k2, u)
@@ -373,8 +454,8 @@ class SwingUpProblem:
         x_next: np.ndarray = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         return x_next
 
-    def step_jacobians(self, x: np.ndarray, u: float, h: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(d x_next / d x, d x_next / d u)`` of :meth:`step`, by the chain rule through the stages."""
+    def pin_step_jacobians(self, x: np.ndarray, u: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(d x_next / d x, d x_next / d u)`` of :meth:`pin_step`, by the chain rule through the stages."""
         eye = np.eye(4)
         k1, A1, B1 = self.f_jacobians(x, u)
         k2, A2, B2 = self.f_jacobians(x + 0.5 * h * k1, u)
@@ -559,6 +640,7 @@ def plan(
     init: np.ndarray | None = None,
     friction: bool = True,
     problem: SwingUpProblem | None = None,
+    arm_compensated: bool = False,
 ) -> Trajectory:
     """Optimise a swing-up of ``n`` knots from ``x0`` and its tracking gains.
 
@@ -574,6 +656,7 @@ def plan(
         init: an initial guess of the held inputs (any length; resampled to ``n``).
         friction: include the rig's declared friction in the optimiser's model.
         problem: a prebuilt problem (its period and limit are used).
+        arm_compensated: the loop compensates the arm's friction (see :class:`SwingUpProblem`).
 
     Raises:
         ControllerError: bad arguments (no sample period, ``n < 1``).
@@ -581,8 +664,9 @@ def plan(
     crocoddyl = _crocoddyl()
     if problem is None:
         ts = _ts(model, ts)
-        hold = knot_hold(ts)
-        problem = SwingUpProblem(model, hold * ts, box_limit(model, torque_limit), weights, friction)
+        limit = box_limit(model, torque_limit)
+        hold = knot_hold(ts, model, limit)
+        problem = SwingUpProblem(model, hold * ts, limit, weights, friction, arm_compensated)
     else:
         hold = 1 if ts is None else max(1, int(round(problem.dt / ts)))
     if int(n) != n or n < 1:
@@ -659,6 +743,7 @@ def minimum_horizon(
     max_time: float = MAX_SEARCH_TIME,
     max_iter: int = 60,
     friction: bool = True,
+    arm_compensated: bool = False,
 ) -> Trajectory:
     """The minimum-time swing-up: the fewest knots whose solution reaches ``region``.
 
@@ -670,8 +755,9 @@ def minimum_horizon(
         HorizonError: no horizon up to ``max_time`` reaches (``shortest`` is ``None``).
     """
     ts = _ts(model, ts)
-    hold = knot_hold(ts)
-    problem = SwingUpProblem(model, hold * ts, box_limit(model, torque_limit), weights, friction)
+    limit = box_limit(model, torque_limit)
+    hold = knot_hold(ts, model, limit)
+    problem = SwingUpProblem(model, hold * ts, limit, weights, friction, arm_compensated)
     n_max = max(2, int(math.ceil(max_time / problem.dt)))
     lo, n = 0, max(2, int(round(0.2 / problem.dt)))
     best: Trajectory | None = None
@@ -822,6 +908,7 @@ class OptimalSwingUp(Supervisor):
         self.weights = weights
         self.region = catch
         self.delay = delay
+        self.arm_compensated = False
         self.trajectory: Trajectory | None = None
         self._idle = _Idle()
         super().__init__(self._idle, stabiliser, catch=catch, fallback=fallback, name=name)
@@ -837,7 +924,18 @@ class OptimalSwingUp(Supervisor):
             self.ts,
             self.limit,
             self.weights,
+            self.arm_compensated,
+            self.delay,
         )
+
+    def compensate_arm_friction(self) -> None:
+        """The loop cancels the arm's friction law from now on: plan without it (see :class:`SwingUpProblem`).
+
+        :class:`~furuta_pin.controllers.friction_compensation.FrictionCompensated` calls this on
+        the law it wraps; a plan already made is replaced at the next start.
+        """
+        self.arm_compensated = True
+        self._planned = False
 
     def plan_for(self, x0: np.ndarray) -> Trajectory:
         """The trajectory from ``x0`` (cached per model, start and settings, for repeated runs).
@@ -849,17 +947,17 @@ class OptimalSwingUp(Supervisor):
         key = self._key(x0)
         if key in _PLANS:
             return _PLANS[key]
-        kw = {"ts": self.ts, "torque_limit": self.limit, "weights": self.weights}
+        kw = {
+            "ts": self.ts,
+            "torque_limit": self.limit,
+            "weights": self.weights,
+            "arm_compensated": self.arm_compensated,
+        }
         if self.horizon is None:
             best = minimum_horizon(self.model, x0, **kw)  # type: ignore[arg-type]
-            extra = (
-                max(1, int(round(0.1 * best.n))) if self.margin is None else int(round(self.margin / best.dt))
-            )
-            traj = plan(self.model, x0, best.n + extra, init=best.u, **kw) if extra else best  # type: ignore[arg-type]
-            if not traj.reached:
-                traj = best
+            traj = self._accepted(x0, best, kw)
         else:
-            knots = int(math.ceil(self.horizon / knot_hold(self.ts)))
+            knots = int(math.ceil(self.horizon / knot_hold(self.ts, self.model, self.limit)))
             traj = plan(self.model, x0, knots, **kw)  # type: ignore[arg-type]
             if not traj.reached:
                 raise horizon_error(self.model, x0, self.horizon, self.ts, kw)
@@ -867,6 +965,78 @@ class OptimalSwingUp(Supervisor):
             _PLANS.pop(next(iter(_PLANS)))
         _PLANS[key] = traj
         return traj
+
+    def _accepted(self, x0: np.ndarray, best: Trajectory, kw: dict[str, object]) -> Trajectory:
+        """The minimum-time plan plus the shortest margin whose tracking the sampled loop holds.
+
+        With ``margin`` given, that margin. Otherwise the margins :data:`MARGIN_LADDER` (fractions of
+        the minimum horizon) are tried in turn, each plan warm-started from the minimum-time one, and
+        the first that :meth:`holds` (the closed loop with the delay and the encoders, caught and
+        balanced) is taken; if none does, the first that reaches (logged).
+        """
+        ladder = MARGIN_LADDER if self.margin is None else (self.margin / best.duration,)
+        first: Trajectory | None = None
+        for frac in ladder:
+            extra = max(1, int(round(frac * best.n))) if frac > 0 else 0
+            traj = plan(self.model, x0, best.n + extra, init=best.u, **kw) if extra else best  # type: ignore[arg-type]
+            if not traj.reached:
+                continue
+            first = first or traj
+            if self.margin is not None or self.holds(traj, x0):
+                return traj
+        logger.warning(
+            "no margin up to %g of the minimum horizon gives a plan the sampled loop holds; tracking the first",
+            max(ladder),
+        )
+        return first or best
+
+    def holds(self, traj: Trajectory, x0: np.ndarray) -> bool:
+        """Whether the sampled loop tracks ``traj`` into the catch window and balances after it.
+
+        The check runs on the optimiser's own model (:class:`SwingUpProblem`'s knots, integrated at
+        substeps of at most 1 ms) with what the loop adds: the rig's encoders (backward-difference
+        rates; exact rates where the loop compensates the arm's friction, whose observer estimates
+        them), the torque limit, :attr:`delay` samples of input delay; the tracker hands over to
+        the stabiliser in the catch window (latched). It holds when the pendulum is within
+        :data:`HOLD_TOL` of the upright over the last :data:`HOLD_TIME` of the plan's horizon plus
+        :data:`HOLD_AFTER`.
+        """
+        problem = SwingUpProblem(self.model, self.ts, self.limit, self.weights, True, self.arm_compensated)
+        counts = self.model.rig.counts_per_rev if self.model.rig is not None else None
+        config = SensorConfig(counts_per_rev=counts, velocity="exact" if self.arm_compensated else "backward")
+        sensor = Sensor(config, self.ts)
+        tracker = TrajectoryTracker(traj, self.ts, self.delay)
+        loop = Supervisor(tracker, self.stabiliser, catch=self.region, fallback=None, name="check")
+        loop.reset()
+        sensor.reset(x0)
+        sub = max(1, int(math.ceil(self.ts / 1e-3 - 1e-9)))
+        h = self.ts / sub
+        queue: deque[float] = deque([0.0] * self.delay)
+        x = np.asarray(x0, float).copy()
+        n = int(math.ceil((traj.duration + HOLD_AFTER) / self.ts))
+        errors = []
+        try:
+            for i in range(n):
+                u = min(max(float(loop(i * self.ts, sensor.measure(x))), -self.limit), self.limit)
+                queue.append(u)
+                u_applied = queue.popleft()
+                for _ in range(sub):
+                    x = problem.step(x, u_applied, h)
+                errors.append(abs((x[1] + math.pi) % (2.0 * math.pi) - math.pi))
+                if not np.all(np.isfinite(x)):
+                    return False
+        finally:
+            self.stabiliser.reset()
+        last = errors[-int(math.ceil(HOLD_TIME / self.ts)) :]
+        return loop.t_catch is not None and max(last) < HOLD_TOL
+
+    def set_delay(self, delay: int) -> None:
+        """The loop's input delay [samples]: the tracker predicts over it and the plan's check runs with it."""
+        if int(delay) != delay or delay < 0:
+            raise ControllerError(f"delay must be a whole number of samples >= 0, got {delay!r}")
+        if int(delay) != self.delay:
+            self.delay = int(delay)
+            self._planned = False
 
     def prepare(self, x0: np.ndarray) -> None:
         """Plan from the start state now (the simulator's scenario calls this before the run)."""
