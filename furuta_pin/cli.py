@@ -97,6 +97,14 @@ def floats(text: str, option: str) -> list[float]:
     return values
 
 
+def gravity_vector(text: str, option: str = "--gravity") -> tuple[float, float, float]:
+    """Parse ``GX,GY,GZ`` [m/s^2]: three finite numbers, not all zero; :class:`UsageError` names ``option``."""
+    g = floats(text, option)
+    if len(g) != 3 or not math.hypot(*g) > 0.0:
+        raise UsageError(f"{option} must be three numbers GX,GY,GZ [m/s^2], not all zero, got {text!r}")
+    return (g[0], g[1], g[2])
+
+
 _BOUND_TEXT = {
     "positive": "a finite number > 0",
     "non_negative": "a finite number >= 0",

@@ -31,7 +31,7 @@ from furuta_pin.model.dynamics import FurutaModel, load_model  # noqa: E402
 from furuta_pin.model.friction import CoulombViscous  # noqa: E402
 from furuta_pin.plant.friction import ArmFriction, PendulumDamping, PendulumFriction  # noqa: E402
 from furuta_pin.sim.__main__ import main as sim_main  # noqa: E402
-from furuta_pin.sim.scenario import Scenario, plant_components, required_torque, run_scenario  # noqa: E402
+from furuta_pin.sim.scenario import Scenario, plant_components, required_torque  # noqa: E402
 from furuta_pin.sim.simulator import Plant, SimConfig, simulate  # noqa: E402
 
 SEEDS = range(60)
@@ -52,6 +52,13 @@ def _write(tmp_path: Path, seed: int) -> tuple[Path, dict]:
 
 def _model(path: Path, truth: dict) -> FurutaModel:
     return load_model(path, gravity=truth["gravity"] if truth["gravity_declared"] else None)
+
+
+def _gravity_flag(truth: dict) -> list[str]:
+    """``--gravity GX,GY,GZ`` for a family file whose world is not Z-up (none for a Z-up one)."""
+    if not truth["gravity_declared"]:
+        return []
+    return ["--gravity", ",".join(repr(float(g)) for g in truth["gravity"])]
 
 
 def _zoh_poles(A: np.ndarray, B: np.ndarray, K: np.ndarray, ts: float) -> np.ndarray:
@@ -99,11 +106,9 @@ def test_family_limits_are_feasible_by_construction():
 def test_family_dlqr_at_5ms_is_stable(tmp_path, seed, capsys):
     """design --method dlqr --ts 0.005 on a family URDF: its z-poles equal an independent ZOH's, inside |z| < 1."""
     path, truth = _write(tmp_path, seed)
-    if truth["gravity_declared"]:  # the design CLI reads Z-up files; a Y-up world goes through the library
-        result = design(_model(path, truth), "dlqr", ts=0.005)
-    else:
-        assert design_main(["--rig", str(path), "--method", "dlqr", "--ts", "0.005", "--json"]) == 0
-        result = json.loads(capsys.readouterr().out)
+    argv = ["--rig", str(path), "--method", "dlqr", "--ts", "0.005", "--json", *_gravity_flag(truth)]
+    assert design_main(argv) == 0
+    result = json.loads(capsys.readouterr().out)
     assert result["stable_sampled"] is True
     _check_dlqr(result)
 
@@ -129,14 +134,14 @@ def _catch_seeds() -> list[int]:
 def test_family_default_run_catches_and_balances(tmp_path, seed, capsys):
     """sim --rig FILE (no other flag) catches within 15 s, balances the last 2 s, and never exceeds the limit."""
     path, truth = _write(tmp_path, seed)
-    if truth["gravity_declared"]:  # no --gravity flag: the same default scenario on the file's world
-        res = run_scenario(Scenario(rig=str(path)), model=_model(path, truth))
-        caught, t_catch, bal, peak = res.caught, res.t_catch, res.balanced, res.max_abs_torque
-    else:
-        assert sim_main(["--rig", str(path), "--json", "--out", str(tmp_path / "out")]) == 0
-        out = json.loads(capsys.readouterr().out)
-        caught, t_catch, bal = out["caught"], out["t_catch"], out["balanced"]
-        peak = out.get("max_abs_torque", 0.0)
+    assert (
+        sim_main(["--rig", str(path), "--json", "--out", str(tmp_path / "out"), *_gravity_flag(truth)]) == 0
+    )
+    out = json.loads(capsys.readouterr().out)
+    caught, t_catch, bal = out["caught"], out["t_catch"], out["balanced"]
+    peak = out.get("max_abs_torque", 0.0)
+    if truth["gravity_declared"]:  # the file's world, recorded in the conventions
+        assert np.allclose(out["conventions"]["gravity"], truth["gravity"], rtol=0, atol=1e-12)
     assert caught and bal, (seed, t_catch)
     assert t_catch < 15.0
     if math.isfinite(truth["torque_limit"]) and peak is not None:
@@ -157,6 +162,42 @@ def test_family_infeasible_limits_are_refused_naming_the_torque(tmp_path, capsys
         assert f"it would need at least {truth['scales']['required_torque']:.4g} N m" in err
         seen += 1
     assert seen >= 3
+
+
+@pytest.mark.parametrize(
+    "value",
+    ["0,0,0", "0,nan,0", "0,-9.81", "0,-9.81,0,1", "a,b,c"],
+)
+def test_gravity_flag_refuses_a_zero_nan_or_short_vector(tmp_path, capsys, value):
+    """sim and design exit 2 with one 'error: --gravity ...' line on a zero, NaN or not-3 vector; nothing is written."""
+    xml, truth = furuta_urdf(3)  # a Y-up world
+    path = tmp_path / "yup.urdf"
+    path.write_text(xml)
+    out = tmp_path / "out"
+    assert sim_main(["--rig", str(path), "--gravity", value, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --gravity ") and err.count("\n") == 1, err
+    assert design_main(["--rig", str(path), "--gravity", value, "--method", "dlqr", "--ts", "0.005"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --gravity ") and err.count("\n") == 1, err
+    assert not out.exists()
+
+
+def test_gravity_flag_decides_the_conventions_of_a_y_up_file(tmp_path, capsys):
+    """design --gravity on a Y-up file: A, B equal the library's on the same gravity (to 1e-12); without it, exit 2."""
+    xml, truth = furuta_urdf(3)
+    path = tmp_path / "yup.urdf"
+    path.write_text(xml)
+    argv = ["--rig", str(path), "--method", "dlqr", "--ts", "0.005", "--json"]
+    assert design_main([*argv, *_gravity_flag(truth)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    ref = design(_model(path, truth), "dlqr", ts=0.005)
+    assert (
+        np.abs(np.array(result["A"]) - np.array(ref["A"])).max() <= 1e-12 * np.abs(np.array(ref["A"])).max()
+    )
+    assert np.abs(np.array(result["K"]) - np.array(ref["K"])).max() <= 1e-9 * np.abs(np.array(ref["K"])).max()
+    assert design_main(argv) == 2  # Z-up assumed: the arm axis is horizontal, refused with the hint
+    assert "give its gravity vector" in capsys.readouterr().err
 
 
 def test_public_qube_servo2_runs_and_designs(tmp_path, capsys):

@@ -31,7 +31,16 @@ from typing import Any
 
 import numpy as np
 
-from furuta_pin.cli import EXIT_USAGE, Parser, UsageError, attach_values, floats, given_flags, guard_paths
+from furuta_pin.cli import (
+    EXIT_USAGE,
+    Parser,
+    UsageError,
+    attach_values,
+    floats,
+    given_flags,
+    gravity_vector,
+    guard_paths,
+)
 from furuta_pin.description.rig import DEFAULT_RIG
 from furuta_pin.design.methods import METHODS, design
 from furuta_pin.errors import FurutaError
@@ -41,7 +50,7 @@ __all__ = ["main"]
 
 logger = logging.getLogger(__name__)
 
-_VALUED = ("--ts", "--Q", "--R", "--poles", "--flat", "--x0")
+_VALUED = ("--ts", "--Q", "--R", "--poles", "--flat", "--x0", "--gravity")
 _WEIGHTED = ("lqr", "dlqr", "lqrd", "lqi")
 # The methods that read each design option; given to another method it would be ignored.
 _READ_BY = {
@@ -165,6 +174,11 @@ def main(argv: list[str] | None = None) -> int:
         epilog="Poles are comma-separated complex numbers: --poles -3,-4,-5+2j,-5-2j",
     )
     parser.add_argument("--rig", default=DEFAULT_RIG, help="preset name or URDF path (default: %(default)s)")
+    parser.add_argument(
+        "--gravity",
+        default=None,
+        help="GX,GY,GZ [m/s^2]: the gravity of a URDF whose up is not +z (default 0,0,-9.81)",
+    )
     parser.add_argument("--inertia", choices=("physical", "planar"), default=None, help="inertia assumption")
     parser.add_argument(
         "--ts", type=str, default=None, help="sample period [s] (default for discrete methods: the rig's)"
@@ -201,6 +215,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise UsageError(f"--ts must be one sample period > 0 [s], got {args.ts!r}")
             ts = periods[0]
         saved = None
+        if args.model is not None and args.gravity is not None:
+            raise UsageError("--gravity applies to a URDF given by --rig; a saved --model keeps its own")
         if args.model is not None:
             from furuta_pin.identify.saved_model import load_saved_model
 
@@ -209,7 +225,8 @@ def main(argv: list[str] | None = None) -> int:
             if ts is None and args.method in ("dlqr", "lqrd"):
                 ts = saved.ts
         else:
-            model = load_model(args.rig, inertia_model=args.inertia)
+            gravity = None if args.gravity is None else gravity_vector(args.gravity)
+            model = load_model(args.rig, inertia_model=args.inertia, gravity=gravity)
         if args.method == TRAJOPT:
             print(json.dumps(_trajopt(model, ts, args.x0, args.horizon)))
             return 0

@@ -30,6 +30,7 @@ from furuta_pin.cli import (
     UsageError,
     add_max_bytes,
     given_flags,
+    gravity_vector,
     guard_paths,
     refuse_conflicts,
     writable_folder,
@@ -51,6 +52,11 @@ def _parser() -> argparse.ArgumentParser:
 
     p = Parser(prog="python -m furuta_pin.sim", description=__doc__.splitlines()[0])
     p.add_argument("--rig", default=None, help="preset name or URDF path (default hernandez_guzman)")
+    p.add_argument(
+        "--gravity",
+        default=None,
+        help="GX,GY,GZ [m/s^2]: the gravity of a URDF whose up is not +z (default 0,0,-9.81)",
+    )
     p.add_argument("--controller", default=None, help="controller name (see --list; default auto)")
     p.add_argument("--x0", default=None, help="initial state a,b,c,d [rad, rad, rad/s, rad/s]")
     p.add_argument("--duration", type=float, default=15.0, help="simulated time [s] (default 15)")
@@ -363,6 +369,10 @@ def main(argv: list[str] | None = None) -> int:
             extra = _saved_model(args, fields)
         if args.rig is not None:
             fields["rig"] = args.rig
+        if args.gravity is not None:
+            if args.model is not None:
+                raise UsageError("--gravity applies to a URDF given by --rig; a saved --model keeps its own")
+            fields["gravity"] = gravity_vector(args.gravity)
         if args.controller is not None:
             fields["controller"] = args.controller
         if args.x0 is not None:

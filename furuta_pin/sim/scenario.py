@@ -102,6 +102,8 @@ class Scenario:
             ``None``: on where the rig declares a LuGre arm law and ``friction`` is on.
         drive: ``"rig"`` (a voltage-driven rig through its motor) or ``"torque"`` (the torque directly).
         horizon: the horizon [samples] of a controller that takes one (``optimal``, ``nmpc``).
+        gravity: the gravity vector of a URDF's world [m/s^2] (``None``: ``(0, 0, -9.81)``, Z-up); the
+            loader decides the conventions against it and records it in them.
     """
 
     rig: str = DEFAULT_RIG
@@ -121,6 +123,7 @@ class Scenario:
     drive: str = "rig"
     engine: str = "compiled"  # the simulator engine (SimConfig.engine)
     horizon: int | None = None  # [samples]
+    gravity: tuple[float, float, float] | None = None  # [m/s^2]
 
 
 @dataclass(frozen=True)
@@ -321,7 +324,7 @@ def build(sc: Scenario) -> tuple[FurutaModel, Controller, SimConfig, SensorConfi
         RigError, URDFError, ControllerError, SimulationError: bad names or settings, or a rig
             whose torque limit no listed swing-up can work under (the message gives the torque).
     """
-    model = load_model(sc.rig)
+    model = load_model(sc.rig, gravity=sc.gravity)
     model, controller, config, sensors, _ = _build(sc, model)
     plant_components(sc, model)  # refuse declared friction the simulator cannot compose, before any work
     return model, controller, config, sensors
@@ -448,7 +451,7 @@ def run_scenario(
     Raises:
         SimulationError: non-finite torque or state during the run (names the time and state).
     """
-    model = load_model(sc.rig) if model is None else model
+    model = load_model(sc.rig, gravity=sc.gravity) if model is None else model
     model, controller, config, sensors, decisions = _build(sc, model)
     meta = {
         "rig": model.rig.name if model.rig is not None else sc.rig,
