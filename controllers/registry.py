@@ -140,10 +140,13 @@ AUTO_FALLBACK = 3.0
 
 
 #: The swing-up's pass over the upright at this fraction of the catch region's largest rate there.
-AUTO_PASS_FRACTION = 0.7
+AUTO_RATE_FRACTION = 0.7
+
+#: The swing-up's energy target at most this fraction of the region's largest energy (arm at rest).
+AUTO_PASS_FRACTION = 0.5
 
 #: The range of the swing-up's energy target E_0 [m1 g l1].
-AUTO_MARGIN_RANGE: tuple[float, float] = (0.02, 0.2)
+AUTO_MARGIN_RANGE: tuple[float, float] = (0.0, 0.2)
 
 
 def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR) -> LyapunovRegion:
@@ -156,14 +159,20 @@ def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR) -> Lyapu
 def auto_controller(model: FurutaModel, scales: RigScales) -> Supervisor:
     """The default run's controller for any rig (see the module docstring).
 
-    The swing-up's energy target ``E_0`` is set so that the pendulum passes the upright at
-    half the catch region's largest rate there: ``E_0 = M22 (de_max / 2)^2 / 2``, within
-    0.02 to 0.2 ``m1 g l1``.
+    The swing-up's energy target ``E_0`` is the smaller of a fraction :data:`AUTO_PASS_FRACTION` of
+    the largest pendulum energy inside the catch region (arm at rest;
+    :meth:`LyapunovRegion.energy_band`), so that the pendulum's orbit at ``E_0`` runs through the
+    region near the upright, and the energy of a pass over the upright at
+    :data:`AUTO_RATE_FRACTION` of the region's largest rate there, ``M22 (0.7 de_max)^2 / 2``; at
+    most 0.2 ``m1 g l1``. The first decides on a rig whose pendulum outweighs its arm: its region
+    is a thin slab along the pendulum's stable manifold, ``~1e-3 m1 g l1`` wide in energy.
     """
     stabiliser = rig_dlqr(model, scales)
     region = auto_region(model, scales, stabiliser)
-    rate = AUTO_PASS_FRACTION * region.rate_at_upright()
-    e_margin = min(AUTO_MARGIN_RANGE[1], max(AUTO_MARGIN_RANGE[0], 0.5 * scales.m22 * rate**2 / scales.mgl))
+    _, e_high = region.energy_band(scales.mgl, scales.m22)
+    e_pass = 0.5 * scales.m22 * (AUTO_RATE_FRACTION * region.rate_at_upright()) ** 2
+    e_target = min(AUTO_PASS_FRACTION * e_high, e_pass) / scales.mgl
+    e_margin = min(AUTO_MARGIN_RANGE[1], max(AUTO_MARGIN_RANGE[0], e_target))
     swing = AstromFurutaSwingUp.scaled(model, scales, e_margin=e_margin)
     fallback = max(DEFAULT_FALLBACK, AUTO_FALLBACK * region.half_widths()[0])
     return Supervisor(swing, stabiliser, catch=region, fallback=fallback, name="auto", arm_reference="catch")

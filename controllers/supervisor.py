@@ -269,6 +269,23 @@ class LyapunovRegion:
         w = np.sqrt(self.level * np.diag(np.linalg.inv(self.P)))
         return float(w[0]), float(w[1]), float(w[2])
 
+    def energy_band(self, mgl: float, m22: float) -> tuple[float, float]:
+        """The lowest and highest pendulum energy [J] in the region with the arm at rest.
+
+        On the slice ``dtheta_arm = 0`` the energy near the upright is the quadratic form
+        ``E = (M22 de^2 - m1 g l1 e^2) / 2``; its extremes over ``{z' P z <= level}`` are ``level``
+        times the extreme generalised eigenvalues of ``(H, P_slice)``, ``H = diag(-m1 g l1, M22) / 2``.
+        The band is narrow along the pendulum's stable manifold ``de = -w0 e``, where the
+        region is longest.
+
+        Args:
+            mgl: ``m1 g l1`` [N m].
+            m22: ``M22`` [kg m^2].
+        """
+        idx = [0, 2]
+        lam = sla.eigh(np.diag([-mgl, m22]) / 2.0, self.P[np.ix_(idx, idx)], eigvals_only=True)
+        return float(self.level * lam[0]), float(self.level * lam[-1])
+
     def rate_at_upright(self) -> float:
         """The largest ``|de|`` at ``e = 0`` with the arm at rest [rad/s]."""
         return float(math.sqrt(self.level / self.P[2, 2]))

@@ -30,6 +30,20 @@ by default, so the default is the law above):
 * ``kp_arm``, ``kd_arm``: an arm PD term ``- kp_arm theta_arm - kd_arm dtheta_arm``
   added to ``a`` (the arm is otherwise not regulated and drifts by turns).
 
+``coupled=True`` (the rig-scaled law of :meth:`AstromFurutaSwingUp.scaled`, the default run's)
+regulates the pendulum's energy in the frame of the turning arm instead, the Jacobi integral
+
+    E_J = M22 dtheta_pend^2 / 2 + V(theta_pend) - V(0) - (M11(theta_pend) - M11(0)) dtheta_arm^2 / 2,
+
+which equals ``E_p`` at the upright. With the arm acceleration ``a`` imposed by the partial
+feedback linearisation, the pendulum row of the full model ``M22 ddtheta_pend = -M12 a +
+M11' dtheta_arm^2 / 2 - V'`` gives ``dE_J/dt = -a (M12 dtheta_pend + (M11 - M11(0)) dtheta_arm)``
+exactly (``M`` depends on ``theta_pend`` alone on a level base): no drift term. The law
+``a = k ((E_J - E_0) / m1 g l1) sign(M12 dtheta_pend + (M11 - M11(0)) dtheta_arm)`` then makes
+``E_J`` converge monotonically on the full model, where the classical law's neglected
+centripetal work ``m1 l1^2 sin cos dtheta_arm^2 dtheta_pend`` throws ``E_p`` off by tenths of
+``m1 g l1`` on a rig whose pendulum outweighs its arm (it swings the arm fast).
+
 From rest exactly at the bottom ``sign(dtheta cos theta) = 0``; the law then kicks
 with ``sign = +1`` (a real rig starts from its sensor noise; a simulation does not).
 """
@@ -61,6 +75,9 @@ INTEGRAL_CLAMP = 0.15
 #: while the law pumps from hanging).
 INTEGRAL_BAND = 0.2
 
+#: The share of the torque limit the clipped acceleration may ask of the linearising torque [-].
+TORQUE_SHARE = 0.95
+
 ASTROM_UNITS: dict[str, float] = {
     "pivot_g": 0.5,
     "k_per_a_max": 6.0,
@@ -84,6 +101,13 @@ class AstromFurutaSwingUp(Controller):
             to ``+-INTEGRAL_CLAMP`` in units of ``m1 g l1`` and run only within ``INTEGRAL_BAND`` of
             the target, removes the steady energy shortfall
             that bearing damping leaves under a proportional law.
+        coupled: regulate the Jacobi energy ``E_J`` in the arm's frame (see the module docstring)
+            instead of ``E_p``.
+        torque_limit: the actuator's limit [N m] (``math.inf``: none); the commanded acceleration is
+            clipped, state by state, to the range whose linearising torque stays within
+            :data:`TORQUE_SHARE` of it (the arm's effective inertia ``M11 - M12^2/M22`` grows
+            several-fold from hanging to horizontal on a rig whose pendulum outweighs its arm, where
+            a fixed ``a_max`` would saturate the torque and break the linearisation).
     """
 
     name = "swingup_astrom"
@@ -97,6 +121,8 @@ class AstromFurutaSwingUp(Controller):
         kp_arm: float = 0.0,
         kd_arm: float = 0.0,
         ki: float = 0.0,
+        coupled: bool = False,
+        torque_limit: float = math.inf,
     ) -> None:
         for nm, value in (("k", k), ("a_max", a_max)):
             require_number(f"AstromFurutaSwingUp '{nm}'", value, error=ControllerError)
@@ -109,9 +135,14 @@ class AstromFurutaSwingUp(Controller):
         self.kp_arm = kp_arm
         self.kd_arm = kd_arm
         self.ki = ki
+        self.coupled = bool(coupled)
+        if not torque_limit > 0:
+            raise ControllerError(f"AstromFurutaSwingUp 'torque_limit' must be > 0 N m, got {torque_limit!r}")
+        self.torque_limit = float(torque_limit)
         self.reset()
         M = model.mass_matrix(np.zeros(2))
         self._m22 = float(M[1, 1])
+        self._m11_up = float(M[0, 0])
         self._mgl = float(-model.potential_energy(np.array([0.0, math.pi])) / 2.0)
 
     @classmethod
@@ -140,6 +171,8 @@ class AstromFurutaSwingUp(Controller):
             kp_arm=u["kp_w0sq"] * w0**2,
             kd_arm=u["kd_w0"] * w0,
             ki=u["ki_w0"] * w0,
+            coupled=True,
+            torque_limit=scales.torque_limit,
         )
 
     @property
@@ -148,8 +181,19 @@ class AstromFurutaSwingUp(Controller):
         return self.e_margin * self._mgl
 
     def pendulum_energy(self, x: np.ndarray) -> float:
-        """``E_p`` [J], zero upright at rest, ``-2 m1 g l1`` hanging."""
-        return 0.5 * self._m22 * float(x[3]) ** 2 + self._mgl * (math.cos(float(x[1])) - 1.0)
+        """``E_p`` [J] (``E_J`` when ``coupled``), zero upright at rest, ``-2 m1 g l1`` hanging at rest."""
+        if not self.coupled:
+            return 0.5 * self._m22 * float(x[3]) ** 2 + self._mgl * (math.cos(float(x[1])) - 1.0)
+        return self._jacobi(x)[0]
+
+    def _jacobi(self, x: np.ndarray) -> tuple[float, float]:
+        """``(E_J, M12 dtheta_pend + (M11 - M11(0)) dtheta_arm)`` at ``x`` (the coupled law's terms)."""
+        q = np.array((float(x[0]), float(x[1])))
+        M = self.model.mass_matrix(q)
+        d11 = float(M[0, 0]) - self._m11_up
+        drop = self.model.potential_energy(q) - self.model.potential_energy(np.array((q[0], 0.0)))
+        energy = 0.5 * float(M[1, 1]) * float(x[3]) ** 2 + drop - 0.5 * d11 * float(x[2]) ** 2
+        return energy, float(M[0, 1]) * float(x[3])
 
     def reset(self) -> None:
         """Clear the energy integral."""
@@ -166,8 +210,11 @@ class AstromFurutaSwingUp(Controller):
 
     def arm_acceleration(self, x: np.ndarray, t: float | None = None) -> float:
         """The commanded arm acceleration [rad/s^2] (``t`` [s] advances the energy integral)."""
-        s = float(x[3]) * math.cos(float(x[1]))
-        err = (self.pendulum_energy(x) - self.target_energy) / self._mgl
+        if self.coupled:
+            energy, s = self._jacobi(x)
+        else:
+            energy, s = self.pendulum_energy(x), float(x[3]) * math.cos(float(x[1]))
+        err = (energy - self.target_energy) / self._mgl
         if t is not None:
             err += self._integrate(t, err)
         sign = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
@@ -179,4 +226,11 @@ class AstromFurutaSwingUp(Controller):
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Arm torque [N m]."""
         x = np.asarray(x, dtype=float)
-        return torque_for_arm_acceleration(self.model, x, self.arm_acceleration(x, t))
+        a = self.arm_acceleration(x, t)
+        if math.isinf(self.torque_limit):
+            return torque_for_arm_acceleration(self.model, x, a)
+        tau0 = torque_for_arm_acceleration(self.model, x, 0.0)
+        inertia = torque_for_arm_acceleration(self.model, x, 1.0) - tau0  # M11 - M12^2/M22 > 0
+        room = TORQUE_SHARE * self.torque_limit
+        a = max((-room - tau0) / inertia, min((room - tau0) / inertia, a))
+        return tau0 + inertia * a

@@ -131,3 +131,28 @@ def test_catch_region_rejects_bad_values():
         with pytest.raises(ControllerError, match=field):
             CatchRegion(**kwargs)
     assert DEFAULT_REGION == CatchRegion(0.3, 4.0)
+
+
+def test_energy_band_is_the_extreme_pendulum_energy_on_the_region_slice():
+    """LyapunovRegion.energy_band equals the min and max of (M22 de^2 - mgl e^2)/2 over its (e, de) slice.
+
+    The reference samples the boundary ellipse of the slice densely (the quadratic form's
+    extremes over an ellipse centred at 0 lie on the boundary when they have opposite signs).
+    """
+    from furuta_pin import load_model
+    from furuta_pin.controllers.lqr import rig_dlqr
+    from furuta_pin.controllers.registry import auto_region
+    from furuta_pin.controllers.scales import RigScales
+
+    model = load_model("hernandez_guzman")
+    s = RigScales.of(model)
+    region = auto_region(model, s, rig_dlqr(model, s))
+    lo, hi = region.energy_band(s.mgl, s.m22)
+    P2 = region.P[np.ix_([0, 2], [0, 2])]
+    L = np.linalg.cholesky(P2)
+    phi = np.linspace(0.0, 2 * np.pi, 200001)
+    Z = math.sqrt(region.level) * np.linalg.solve(L.T, np.vstack((np.cos(phi), np.sin(phi))))
+    E = 0.5 * (s.m22 * Z[1] ** 2 - s.mgl * Z[0] ** 2)
+    assert lo < 0.0 < hi
+    assert lo == pytest.approx(E.min(), rel=1e-8)
+    assert hi == pytest.approx(E.max(), rel=1e-8)

@@ -185,3 +185,66 @@ def test_io_requires_minimum_phase_gain():
     m = load_model("acosta")
     with pytest.raises(ControllerError, match="k1 b > 1"):
         IOLinearising(m, k1=0.1, k2=1.0)
+
+
+@pytest.mark.parametrize("rig", ["hernandez_guzman", "kasahara"])
+def test_coupled_astrom_energy_rate_is_minus_a_times_the_coupling_exactly(rig):
+    """dE_J/dt along the full model under the PFL torque equals -a (M12 dp + (M11 - M11(0)) da), no drift.
+
+    E_J (the Jacobi energy in the arm's frame) is differentiated by central finite differences
+    along Pinocchio's ABA at the torque the law applies (unclipped: no torque limit), at 200
+    seeded states; the identity holds for the full Furuta model, not the reduced one.
+    """
+    m = load_model(rig)
+    c = AstromFurutaSwingUp(m, k=60.0, a_max=30.0, e_margin=0.1, coupled=True)
+    h = 1e-6
+    checked = 0
+    for x in _states(200, seed=7):
+        tau = c(0.0, x)
+        a = c.arm_acceleration(x)
+
+        def deriv(s, tau=tau):
+            return np.concatenate((s[2:], m.aba(s[:2], s[2:], np.array([tau, 0.0]))))
+
+        dx = deriv(x)
+        rate = (c.pendulum_energy(x + h * dx) - c.pendulum_energy(x - h * dx)) / (2 * h)
+        M = m.mass_matrix(x[:2])
+        d11 = M[0, 0] - m.mass_matrix(np.array([x[0], 0.0]))[0, 0]
+        expected = -a * (M[0, 1] * x[3] + d11 * x[2])
+        scale = abs(a) * (abs(M[0, 1] * x[3]) + abs(d11 * x[2])) + 1e-12
+        assert abs(rate - expected) <= 1e-6 * scale, (x, rate, expected)
+        checked += abs(expected) > 1e-6
+    assert checked > 150
+
+
+def test_coupled_astrom_equals_the_pendulum_energy_at_the_upright():
+    """E_J = M22 dp^2 / 2 at theta_pend = 0 whatever the arm rate, and E_J = E_p with the arm at rest."""
+    m = load_model("hernandez_guzman")
+    cj = AstromFurutaSwingUp(m, coupled=True)
+    cp = AstromFurutaSwingUp(m)
+    m22 = m.mass_matrix(np.zeros(2))[1, 1]
+    for x in ([0.3, 0.0, 5.0, 2.0], [-1.0, 2 * math.pi, -7.0, 0.5]):
+        assert cj.pendulum_energy(np.array(x)) == pytest.approx(0.5 * m22 * x[3] ** 2, rel=1e-12)
+    for x in _states(20, seed=3):
+        x = x.copy()
+        x[2] = 0.0
+        assert cj.pendulum_energy(x) == pytest.approx(cp.pendulum_energy(x), rel=1e-9, abs=1e-12)
+
+
+def test_astrom_torque_stays_within_the_limit_and_keeps_the_linearisation_inside_it():
+    """With a torque limit, |tau| <= 0.95 limit at every state; where the unclipped PFL torque fits, it is unchanged."""
+    m = load_model("hernandez_guzman")
+    limit = 0.05
+    free = AstromFurutaSwingUp(m, k=600.0, a_max=300.0, e_margin=0.1, coupled=True)
+    held = AstromFurutaSwingUp(m, k=600.0, a_max=300.0, e_margin=0.1, coupled=True, torque_limit=limit)
+    inside = clipped = 0
+    for x in _states(300, seed=11):
+        t_free, t_held = free(0.0, x), held(0.0, x)
+        assert abs(t_held) <= 0.95 * limit * (1 + 1e-12)
+        if abs(t_free) <= 0.95 * limit:
+            assert t_held == pytest.approx(t_free, rel=1e-12, abs=1e-15)
+            inside += 1
+        else:
+            assert t_held == pytest.approx(math.copysign(0.95 * limit, t_free), rel=1e-9)
+            clipped += 1
+    assert inside > 20 and clipped > 20
