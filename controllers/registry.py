@@ -25,6 +25,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from furuta_pin.controllers.acceleration_lqr import AccelerationDLQR, acceleration_linearisation
 from furuta_pin.controllers.base import Controller, StateFeedback
 from furuta_pin.controllers.io_linearising import IOLinearising
 from furuta_pin.controllers.lqr import LQR, bryson_weights, rig_dlqr
@@ -149,11 +150,39 @@ AUTO_PASS_FRACTION = 0.5
 AUTO_MARGIN_RANGE: tuple[float, float] = (0.0, 0.2)
 
 
-def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR) -> LyapunovRegion:
-    """The catch region of the DLQR's sampled closed loop at ``scales.ts`` under the torque limit."""
+def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR | AccelerationDLQR) -> LyapunovRegion:
+    """The catch region of the stabiliser's sampled closed loop at ``scales.ts`` under the torque limit."""
+    if isinstance(stabiliser, AccelerationDLQR):
+        Q, R = acceleration_weights(scales)
+        W = Q + R * np.outer(stabiliser.K, stabiliser.K)
+        return lyapunov_region(
+            model,
+            stabiliser.K,
+            scales.ts,
+            scales.torque_limit,
+            weight=W,
+            linear=acceleration_linearisation(model),
+            law=lambda x: stabiliser(0.0, x),
+        )
     Q, R = bryson_weights(scales)
     W = Q + R * np.outer(stabiliser.K, stabiliser.K)
     return lyapunov_region(model, stabiliser.K, scales.ts, scales.torque_limit, weight=W)
+
+
+def acceleration_weights(scales: RigScales) -> tuple[np.ndarray, float]:
+    """Bryson's weights on the arm acceleration: the excursions of :func:`bryson_weights`, ``a_max = g / L0``.
+
+    ``g / L0`` is the arm acceleration that accelerates the pendulum's pivot at ``g``, the
+    acceleration counterpart of the natural torque.
+    """
+    Q, _ = bryson_weights(scales)
+    return Q, (scales.arm_length / scales.g) ** 2
+
+
+def auto_stabiliser(model: FurutaModel, scales: RigScales) -> AccelerationDLQR:
+    """The default run's stabiliser: :class:`AccelerationDLQR` at ``scales.ts`` with :func:`acceleration_weights`."""
+    Q, R = acceleration_weights(scales)
+    return AccelerationDLQR.design(model, Q, R, scales.ts, name="acc_dlqr")
 
 
 def auto_controller(model: FurutaModel, scales: RigScales) -> Supervisor:
@@ -167,7 +196,7 @@ def auto_controller(model: FurutaModel, scales: RigScales) -> Supervisor:
     most 0.2 ``m1 g l1``. The first decides on a rig whose pendulum outweighs its arm: its region
     is a thin slab along the pendulum's stable manifold, ``~1e-3 m1 g l1`` wide in energy.
     """
-    stabiliser = rig_dlqr(model, scales)
+    stabiliser = auto_stabiliser(model, scales)
     region = auto_region(model, scales, stabiliser)
     _, e_high = region.energy_band(scales.mgl, scales.m22)
     e_pass = 0.5 * scales.m22 * (AUTO_RATE_FRACTION * region.rate_at_upright()) ** 2

@@ -310,6 +310,8 @@ def lyapunov_region(
     torque_limit: float = math.inf,
     *,
     weight: np.ndarray | None = None,
+    linear: tuple[np.ndarray, np.ndarray] | None = None,
+    law: Callable[[np.ndarray], float] | None = None,
     substep: float = 1e-3,
     samples: int = 300,
     margin: float = 0.5,
@@ -333,11 +335,16 @@ def lyapunov_region(
     The catch level is ``margin * c``: a state measured inside it (quantised angles, estimated
     rates) is still inside the verified set.
 
+    A law on another input than the torque (the arm acceleration of
+    :class:`~furuta_pin.controllers.acceleration_lqr.AccelerationDLQR`) passes ``linear``, the
+    ``(A, B)`` its gain ``K`` acts on, and ``law``, its torque at a state; step 3 then applies
+    ``law(x)``, clipped, to the nonlinear plant.
+
     Raises:
         ControllerError: the sampled linear closed loop is not stable, or no level passes the check.
     """
     K = np.asarray(K, dtype=float).reshape(1, 4)
-    A, B = linearise(model)
+    A, B = linearise(model) if linear is None else linear
     Ad, Bd = zoh(A, B, ts)
     Acl = Ad - Bd @ K
     rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
@@ -355,7 +362,7 @@ def lyapunov_region(
     rng = np.random.default_rng(seed)
     for _ in range(60):
         X = _sample_ellipsoid(P, level, samples, rng)
-        if _decreases(model, K, P, X, torque_limit, h, m):
+        if _decreases(model, K, P, X, torque_limit, h, m, law):
             break
         level *= 0.8
     else:
@@ -367,12 +374,19 @@ def lyapunov_region(
 
 
 def _decreases(
-    model: FurutaModel, K: np.ndarray, P: np.ndarray, X: np.ndarray, limit: float, h: float, m: int
+    model: FurutaModel,
+    K: np.ndarray,
+    P: np.ndarray,
+    X: np.ndarray,
+    limit: float,
+    h: float,
+    m: int,
+    law: Callable[[np.ndarray], float] | None = None,
 ) -> bool:
-    """Whether ``V(x_next) < V(x)`` for every row of ``X`` over one held sample."""
+    """Whether ``V(x_next) < V(x)`` for every row of ``X`` over one held sample (torque ``law``, else ``-K x``)."""
     k = K.reshape(-1)
     for x in X:
-        u = min(max(-float(k @ x), -limit), limit)
+        u = min(max(-float(k @ x) if law is None else law(x), -limit), limit)
 
         def f(s: np.ndarray, u: float = u) -> np.ndarray:
             return model.dynamics(s, u)

@@ -38,11 +38,16 @@ regulates the pendulum's energy in the frame of the turning arm instead, the Jac
 which equals ``E_p`` at the upright. With the arm acceleration ``a`` imposed by the partial
 feedback linearisation, the pendulum row of the full model ``M22 ddtheta_pend = -M12 a +
 M11' dtheta_arm^2 / 2 - V'`` gives ``dE_J/dt = -a (M12 dtheta_pend + (M11 - M11(0)) dtheta_arm)``
-exactly (``M`` depends on ``theta_pend`` alone on a level base): no drift term. The law
-``a = k ((E_J - E_0) / m1 g l1) sign(M12 dtheta_pend + (M11 - M11(0)) dtheta_arm)`` then makes
-``E_J`` converge monotonically on the full model, where the classical law's neglected
-centripetal work ``m1 l1^2 sin cos dtheta_arm^2 dtheta_pend`` throws ``E_p`` off by tenths of
-``m1 g l1`` on a rig whose pendulum outweighs its arm (it swings the arm fast).
+exactly (``M`` depends on ``theta_pend`` alone on a level base): no centripetal drift, which
+under the classical law throws ``E_p`` off by tenths of ``m1 g l1`` on a rig whose pendulum
+outweighs its arm (it swings the arm fast). The coupled law is
+
+    a = sat_{a_max}( k ((E_J - E_0) / (m1 g l1)) sign(M12 dtheta_pend) ) - kd_arm dtheta_arm,
+
+saturated again to ``a_max``: the switching uses the pendulum's part of the coupling only
+(switching on the whole of it, ``a`` drives its own arm-rate term to zero and the pumping stalls
+in a sliding mode), and the energy term saturates on its own, so that the arm damping cannot
+overrule it.
 
 From rest exactly at the bottom ``sign(dtheta cos theta) = 0``; the law then kicks
 with ``sign = +1`` (a real rig starts from its sensor noise; a simulation does not).
@@ -63,11 +68,6 @@ from furuta_pin.validate import require_number
 
 __all__ = ["ASTROM_UNITS", "AstromFurutaSwingUp"]
 
-#: The gains of :meth:`AstromFurutaSwingUp.scaled` in the rig's units: the pivot acceleration
-#: limit ``L0 a_max`` as a fraction of ``g``, the energy gain ``k`` in units of ``a_max``, the
-#: arm PD in units of ``w0^2`` and ``w0``. They are the textbook rig's hand-tuned ``astrom``
-#: entry (k = 60, a_max = 30 rad/s^2, PD 3 1/s^2, 3 1/s) divided by its scales
-#: (g / L0 = 63.3 rad/s^2, w0 = 7.12 rad/s), rounded.
 #: The largest magnitude of the energy integral [m1 g l1].
 INTEGRAL_CLAMP = 0.15
 
@@ -78,10 +78,16 @@ INTEGRAL_BAND = 0.2
 #: The share of the torque limit the clipped acceleration may ask of the linearising torque [-].
 TORQUE_SHARE = 0.95
 
+#: The gains of :meth:`AstromFurutaSwingUp.scaled` in the rig's units: the pivot acceleration
+#: limit ``L0 a_max`` as a fraction of ``g``, the energy gain ``k`` in units of ``a_max``, the
+#: arm damping in units of ``w0`` and the energy integral in units of ``w0``. They are the
+#: textbook rig's hand-tuned ``astrom`` entry (k = 60, a_max = 30 rad/s^2, arm rate 3 1/s)
+#: divided by its scales (g / L0 = 63.3 rad/s^2, w0 = 7.12 rad/s), rounded. The entry's arm
+#: position gain (3 1/s^2) is not carried over: the default run holds the arm where it is caught,
+#: and a position term on an arm that has turned several times overrules the energy law.
 ASTROM_UNITS: dict[str, float] = {
     "pivot_g": 0.5,
     "k_per_a_max": 6.0,
-    "kp_w0sq": 0.06,
     "kd_w0": 0.42,
     "ki_w0": 0.08,
 }
@@ -151,7 +157,9 @@ class AstromFurutaSwingUp(Controller):
 
         ``a_max = min(0.5 g / L0, 0.8 tau_max / (M11 - M12^2/M22))``: half a ``g`` at the pivot,
         but never more than 80 % of what the torque limit gives the arm's effective inertia
-        (hanging); ``k = 2 a_max``; the arm PD ``0.06 w0^2``, ``0.42 w0``.
+        (hanging), and clipped state by state to what the limit delivers; ``k = 6 a_max``; arm
+        damping ``0.42 w0`` and no arm position term; the energy integral ``0.08 w0``; the coupled
+        (Jacobi) energy.
 
         Args:
             model: the plant model.
@@ -168,7 +176,7 @@ class AstromFurutaSwingUp(Controller):
             k=u["k_per_a_max"] * a_max,
             a_max=a_max,
             e_margin=e_margin,
-            kp_arm=u["kp_w0sq"] * w0**2,
+            kp_arm=0.0,
             kd_arm=u["kd_w0"] * w0,
             ki=u["ki_w0"] * w0,
             coupled=True,
@@ -220,7 +228,11 @@ class AstromFurutaSwingUp(Controller):
         sign = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
         if sign == 0.0 and err < 0.0 and float(x[3]) == 0.0:
             sign = 1.0  # at rest below the target, kick in a fixed direction to start
-        a = self.k * err * sign - self.kp_arm * float(x[0]) - self.kd_arm * float(x[2])
+        arm = -self.kp_arm * float(x[0]) - self.kd_arm * float(x[2])
+        if self.coupled:  # the energy term saturates on its own: the arm PD cannot overrule it
+            a = max(-self.a_max, min(self.a_max, self.k * err * sign)) + arm
+        else:
+            a = self.k * err * sign + arm
         return max(-self.a_max, min(self.a_max, a))
 
     def __call__(self, t: float, x: np.ndarray) -> float:

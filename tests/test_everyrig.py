@@ -143,31 +143,61 @@ def test_derived_period_is_the_largest_grid_value_with_pole_product_below_0_05(n
     assert not larger or pole * min(larger) > 0.05
 
 
+def _pfl_linearisation(model, h: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of the PFL loop ``x' = f(x, tau(x, a))`` at the upright, by central differences on Pinocchio."""
+    from furuta_pin.controllers.pfl import torque_for_arm_acceleration
+
+    def f(x, a):
+        return model.dynamics(x, torque_for_arm_acceleration(model, x, a))
+
+    A = np.column_stack([(f(h * e, 0.0) - f(-h * e, 0.0)) / (2 * h) for e in np.eye(4)])
+    B = ((f(np.zeros(4), h) - f(np.zeros(4), -h)) / (2 * h)).reshape(4, 1)
+    return A, B
+
+
+def test_acceleration_linearisation_equals_finite_differences_of_the_pfl_loop():
+    """The acceleration-input (A, B) equals central differences of Pinocchio's ABA under the PFL torque (1e-7)."""
+    from furuta_pin.controllers.acceleration_lqr import acceleration_linearisation
+
+    for rig in ("hernandez_guzman", "kasahara"):
+        model = load_model(rig)
+        A, B = acceleration_linearisation(model)
+        Af, Bf = _pfl_linearisation(model)
+        assert np.abs(A - Af).max() <= 1e-7 * np.abs(A).max()
+        assert np.abs(B - Bf).max() <= 1e-7 * np.abs(B).max()
+        assert B[2, 0] == 1.0  # the arm row is the double integrator
+
+
 @pytest.mark.parametrize("ts", [0.002, 0.005, 0.02])
 def test_stabiliser_is_designed_at_the_runs_period(ts):
-    """make_controller('auto', ts=...) holds the DLQR of the zero-order hold at that ts (dlqr_gain reference)."""
+    """make_controller('auto', ts=...) holds the DLQR of the zero-order hold at that ts of the PFL loop."""
+    from furuta_pin.controllers.registry import acceleration_weights
+
     model = load_model("hernandez_guzman")
     sup = make_controller("auto", model, ts=ts)
     scales = RigScales.of(model, ts=ts)
-    Q, R = bryson_weights(scales)
-    K, _ = dlqr_gain(*zoh(*linearise(model), ts), Q, R)
+    Q, R = acceleration_weights(scales)
+    K, _ = dlqr_gain(*zoh(*_pfl_linearisation(model), ts), Q, R)
     assert sup.stabiliser.ts == ts
-    np.testing.assert_allclose(sup.stabiliser.K, K.reshape(-1), rtol=1e-12)
+    np.testing.assert_allclose(sup.stabiliser.K, K.reshape(-1), rtol=1e-6)
 
 
 def test_catch_region_is_the_riccati_level_set_and_v_decreases_from_its_edge():
     """The region's P is the DARE solution's slice; from 12 states on its edge the sampled loop's V falls to 1e-3.
 
-    The nonlinear plant (Pinocchio, RK4), the saturated DLQR at the rig's 10 ms, exact
-    sensors: V = x' P x at the end of 3 s is below 1e-3 of the catch level from every start.
+    The nonlinear plant (Pinocchio, RK4), the saturated acceleration DLQR through its PFL torque at
+    the rig's 10 ms, exact sensors: V = x' P x at the end of 3 s is below 1e-3 of the catch level
+    from every start.
     """
+    from furuta_pin.controllers.registry import acceleration_weights
+
     model = load_model("hernandez_guzman")
     scales = RigScales.of(model)
     sup = make_controller("auto", model)
-    Q, R = bryson_weights(scales)
-    _, X = dlqr_gain(*zoh(*linearise(model), scales.ts), Q, R)
+    Q, R = acceleration_weights(scales)
+    _, X = dlqr_gain(*zoh(*_pfl_linearisation(model), scales.ts), Q, R)
     region = sup.catch
-    np.testing.assert_allclose(region.P, X[1:, 1:], rtol=1e-8)
+    np.testing.assert_allclose(region.P, X[1:, 1:], rtol=1e-6)
     rng = np.random.default_rng(3)
     cfg = SimConfig(ts=scales.ts, duration=3.0, saturation=scales.torque_limit)
     for _ in range(12):
@@ -176,7 +206,7 @@ def test_catch_region_is_the_riccati_level_set_and_v_decreases_from_its_edge():
         x0 = np.array([0.0, z[0], z[1], z[2]])
         log = Simulator(model, sup.stabiliser, cfg).run(x0)
         v = np.einsum("ij,jk,ik->i", log.x, X, log.x)
-        assert v[0] == pytest.approx(region.level, rel=1e-9)
+        assert v[0] == pytest.approx(region.level, rel=1e-5)
         assert v[-1] < 1e-3 * region.level
 
 
