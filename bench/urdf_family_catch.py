@@ -4,7 +4,9 @@ For each seed of :func:`tests.urdf_family.furuta_urdf` it runs the default scena
 file's own gravity where the world is not Z-up) and prints one line per rig, then the count
 that catch and balance within 15 s, the worst catch time, the refused rigs and every failure
 with its pendulum-to-arm inertia ratio ``M22 / (M11 - M12^2/M22)`` and torque limit in
-natural torques. Run::
+natural torques, and why: the catch region's half-widths (pendulum angle [rad], arm and pendulum
+rates [w0]) and energy band [m1 g l1], the swing-up's energy target and final energy, and how
+close the swing-up came to the region (the least ``V / level`` before any catch). Run::
 
     python bench/urdf_family_catch.py --seeds 60
 """
@@ -29,13 +31,14 @@ def main(argv: list[str] | None = None) -> int:
     from controllers.scales import RigScales
     from furuta_pin.errors import FurutaError
     from furuta_pin.model.dynamics import load_model
-    from furuta_pin.sim.scenario import Scenario, run_scenario
+    from furuta_pin.sim.scenario import Scenario, run_scenario, supervisor_of
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=60, help="seeds 0..N-1 (default 60)")
     p.add_argument("--json", type=Path, default=None, help="also write the results to this JSON file")
     args = p.parse_args(argv)
     caught, refused, failed = [], [], []
+    why: dict[int, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.seeds):
             xml, truth = furuta_urdf(seed)
@@ -54,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
             limit = res.decisions.torque_limit / s.natural_torque if res.decisions else math.inf
             ok = res.caught and res.balanced and res.t_catch is not None and res.t_catch < 15.0
             (caught if ok else failed).append((seed, res.t_catch, ratio, limit))
+            if not ok:
+                why[seed] = _why(res, s, supervisor_of(res.controller))
             print(
                 f"{seed:3d} {'ok  ' if ok else 'FAIL'} t_catch={res.t_catch} balanced={res.balanced} "
                 f"M22/J_arm={ratio:.3g} limit={limit:.3g} N  ({time.perf_counter() - t0:.1f} s wall)",
@@ -65,6 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"worst catch time {worst:.3f} s")
     for seed, t, ratio, limit in failed:
         print(f"  failure seed {seed}: t_catch={t} M22/J_arm={ratio:.3g} limit={limit:.3g} natural torques")
+        print(f"    {why[seed]}")
     if args.json is not None:
 
         def rows(runs: list[tuple[int, float | None, float, float]]) -> list[dict[str, object]]:
@@ -87,6 +93,27 @@ def main(argv: list[str] | None = None) -> int:
         }
         args.json.write_text(json.dumps(record, indent=1))
     return 0
+
+
+def _why(res: object, s: object, sup: object) -> str:
+    """The failure's numbers: region size and energy band, energy target and end, the swing-up's closest V."""
+    import numpy as np
+
+    region, swing = sup.catch, sup.swing_up  # type: ignore[attr-defined]
+    x = res.log.x  # type: ignore[attr-defined]
+    e = (x[:, 1] + math.pi) % (2 * math.pi) - math.pi
+    z = np.stack((e, x[:, 2], x[:, 3]), axis=1)
+    v = np.einsum("ij,jk,ik->i", z, region.P, z) / region.level
+    before = np.array([m != "balance" for m in res.log.mode])  # type: ignore[attr-defined]
+    hw = region.half_widths()
+    lo, hi = region.energy_band(s.mgl, s.m22)  # type: ignore[attr-defined]
+    w0, mgl = s.w0, s.mgl  # type: ignore[attr-defined]
+    return (
+        f"region |e|<{hw[0]:.3g} rad |da|<{hw[1] / w0:.3g} w0 |de|<{hw[2] / w0:.3g} w0, "
+        f"band [{lo / mgl:.3g}, {hi / mgl:.3g}] mgl; target {swing.e_margin:.3g} mgl, "
+        f"final energy {swing.pendulum_energy(x[-1]) / mgl:.3g} mgl; "
+        f"least V/level in swing-up {v[before].min() if before.any() else math.nan:.3g}"
+    )
 
 
 if __name__ == "__main__":
