@@ -214,6 +214,15 @@ ASTROM_GAINS: Mapping[str, float] = MappingProxyType(
     {"k": 60.0, "a_max": 30.0, "e_margin": 0.1, "kp_arm": 3.0, "kd_arm": 3.0}
 )
 
+
+def _astrom(model: FurutaModel, scales: RigScales) -> AstromFurutaSwingUp:
+    """The ``astrom`` entry's swing-up: the classical law with :data:`ASTROM_GAINS`."""
+    g = ASTROM_GAINS
+    return AstromFurutaSwingUp(
+        model, k=g["k"], a_max=g["a_max"], e_margin=g["e_margin"], kp_arm=g["kp_arm"], kd_arm=g["kd_arm"]
+    )
+
+
 #: Speed-gradient gains of the ``speed_gradient`` entry per rig (:meth:`SpeedGradientSwingUp.scaled`:
 #: k, momentum weight, energy target E_0 in units of m1 g l1); other rigs use the textbook rig's.
 #: Tuned as k = 4, w = 0.5 (textbook rig) and k = 30, w = 3 (acosta) when the rate unit was
@@ -336,7 +345,7 @@ REGISTRY: dict[str, ControllerEntry] = {
         "(15.10) with the section 15.7 gains K_E=480 k_th=17 x5.8, + Table 15.3a, the C++ catch test",
     ),
     "astrom": ControllerEntry(
-        _supervised(lambda m, s: AstromFurutaSwingUp(m, **ASTROM_GAINS), "astrom"),
+        _supervised(_astrom, "astrom"),
         "Astrom-Furuta energy swing-up on the arm acceleration, E_0 = 0.1 m g l, arm PD, + LQR; catch window",
     ),
     "speed_gradient": ControllerEntry(
