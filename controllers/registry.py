@@ -25,6 +25,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from furuta_pin.controllers.acceleration_lqr import AccelerationDLQR, acceleration_linearisation
 from furuta_pin.controllers.base import Controller, StateFeedback
 from furuta_pin.controllers.io_linearising import IOLinearising
 from furuta_pin.controllers.lqr import LQR, bryson_weights, rig_dlqr
@@ -140,30 +141,67 @@ AUTO_FALLBACK = 3.0
 
 
 #: The swing-up's pass over the upright at this fraction of the catch region's largest rate there.
-AUTO_PASS_FRACTION = 0.7
+AUTO_RATE_FRACTION = 0.7
+
+#: The swing-up's energy target at most this fraction of the region's largest energy (arm at rest).
+AUTO_PASS_FRACTION = 0.5
 
 #: The range of the swing-up's energy target E_0 [m1 g l1].
-AUTO_MARGIN_RANGE: tuple[float, float] = (0.02, 0.2)
+AUTO_MARGIN_RANGE: tuple[float, float] = (0.0, 0.2)
 
 
-def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR) -> LyapunovRegion:
-    """The catch region of the DLQR's sampled closed loop at ``scales.ts`` under the torque limit."""
+def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR | AccelerationDLQR) -> LyapunovRegion:
+    """The catch region of the stabiliser's sampled closed loop at ``scales.ts`` under the torque limit."""
+    if isinstance(stabiliser, AccelerationDLQR):
+        Q, R = acceleration_weights(scales)
+        W = Q + R * np.outer(stabiliser.K, stabiliser.K)
+        return lyapunov_region(
+            model,
+            stabiliser.K,
+            scales.ts,
+            scales.torque_limit,
+            weight=W,
+            linear=acceleration_linearisation(model),
+            law=lambda x: stabiliser(0.0, x),
+        )
     Q, R = bryson_weights(scales)
     W = Q + R * np.outer(stabiliser.K, stabiliser.K)
     return lyapunov_region(model, stabiliser.K, scales.ts, scales.torque_limit, weight=W)
 
 
+def acceleration_weights(scales: RigScales) -> tuple[np.ndarray, float]:
+    """Bryson's weights on the arm acceleration: the excursions of :func:`bryson_weights`, ``a_max = g / L0``.
+
+    ``g / L0`` is the arm acceleration that accelerates the pendulum's pivot at ``g``, the
+    acceleration counterpart of the natural torque.
+    """
+    Q, _ = bryson_weights(scales)
+    return Q, (scales.arm_length / scales.g) ** 2
+
+
+def auto_stabiliser(model: FurutaModel, scales: RigScales) -> AccelerationDLQR:
+    """The default run's stabiliser: :class:`AccelerationDLQR` at ``scales.ts`` with :func:`acceleration_weights`."""
+    Q, R = acceleration_weights(scales)
+    return AccelerationDLQR.design(model, Q, R, scales.ts, name="acc_dlqr")
+
+
 def auto_controller(model: FurutaModel, scales: RigScales) -> Supervisor:
     """The default run's controller for any rig (see the module docstring).
 
-    The swing-up's energy target ``E_0`` is set so that the pendulum passes the upright at
-    half the catch region's largest rate there: ``E_0 = M22 (de_max / 2)^2 / 2``, within
-    0.02 to 0.2 ``m1 g l1``.
+    The swing-up's energy target ``E_0`` is the smaller of a fraction :data:`AUTO_PASS_FRACTION` of
+    the largest pendulum energy inside the catch region (arm at rest;
+    :meth:`LyapunovRegion.energy_band`), so that the pendulum's orbit at ``E_0`` runs through the
+    region near the upright, and the energy of a pass over the upright at
+    :data:`AUTO_RATE_FRACTION` of the region's largest rate there, ``M22 (0.7 de_max)^2 / 2``; at
+    most 0.2 ``m1 g l1``. The first decides on a rig whose pendulum outweighs its arm: its region
+    is a thin slab along the pendulum's stable manifold, ``~1e-3 m1 g l1`` wide in energy.
     """
-    stabiliser = rig_dlqr(model, scales)
+    stabiliser = auto_stabiliser(model, scales)
     region = auto_region(model, scales, stabiliser)
-    rate = AUTO_PASS_FRACTION * region.rate_at_upright()
-    e_margin = min(AUTO_MARGIN_RANGE[1], max(AUTO_MARGIN_RANGE[0], 0.5 * scales.m22 * rate**2 / scales.mgl))
+    _, e_high = region.energy_band(scales.mgl, scales.m22)
+    e_pass = 0.5 * scales.m22 * (AUTO_RATE_FRACTION * region.rate_at_upright()) ** 2
+    e_target = min(AUTO_PASS_FRACTION * e_high, e_pass) / scales.mgl
+    e_margin = min(AUTO_MARGIN_RANGE[1], max(AUTO_MARGIN_RANGE[0], e_target))
     swing = AstromFurutaSwingUp.scaled(model, scales, e_margin=e_margin)
     fallback = max(DEFAULT_FALLBACK, AUTO_FALLBACK * region.half_widths()[0])
     return Supervisor(swing, stabiliser, catch=region, fallback=fallback, name="auto", arm_reference="catch")
@@ -175,6 +213,15 @@ def auto_controller(model: FurutaModel, scales: RigScales) -> Supervisor:
 ASTROM_GAINS: Mapping[str, float] = MappingProxyType(
     {"k": 60.0, "a_max": 30.0, "e_margin": 0.1, "kp_arm": 3.0, "kd_arm": 3.0}
 )
+
+
+def _astrom(model: FurutaModel, scales: RigScales) -> AstromFurutaSwingUp:
+    """The ``astrom`` entry's swing-up: the classical law with :data:`ASTROM_GAINS`."""
+    g = ASTROM_GAINS
+    return AstromFurutaSwingUp(
+        model, k=g["k"], a_max=g["a_max"], e_margin=g["e_margin"], kp_arm=g["kp_arm"], kd_arm=g["kd_arm"]
+    )
+
 
 #: Speed-gradient gains of the ``speed_gradient`` entry per rig (:meth:`SpeedGradientSwingUp.scaled`:
 #: k, momentum weight, energy target E_0 in units of m1 g l1); other rigs use the textbook rig's.
@@ -298,7 +345,7 @@ REGISTRY: dict[str, ControllerEntry] = {
         "(15.10) with the section 15.7 gains K_E=480 k_th=17 x5.8, + Table 15.3a, the C++ catch test",
     ),
     "astrom": ControllerEntry(
-        _supervised(lambda m, s: AstromFurutaSwingUp(m, **ASTROM_GAINS), "astrom"),
+        _supervised(_astrom, "astrom"),
         "Astrom-Furuta energy swing-up on the arm acceleration, E_0 = 0.1 m g l, arm PD, + LQR; catch window",
     ),
     "speed_gradient": ControllerEntry(

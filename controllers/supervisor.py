@@ -269,6 +269,23 @@ class LyapunovRegion:
         w = np.sqrt(self.level * np.diag(np.linalg.inv(self.P)))
         return float(w[0]), float(w[1]), float(w[2])
 
+    def energy_band(self, mgl: float, m22: float) -> tuple[float, float]:
+        """The lowest and highest pendulum energy [J] in the region with the arm at rest.
+
+        On the slice ``dtheta_arm = 0`` the energy near the upright is the quadratic form
+        ``E = (M22 de^2 - m1 g l1 e^2) / 2``; its extremes over ``{z' P z <= level}`` are ``level``
+        times the extreme generalised eigenvalues of ``(H, P_slice)``, ``H = diag(-m1 g l1, M22) / 2``.
+        The band is narrow along the pendulum's stable manifold ``de = -w0 e``, where the
+        region is longest.
+
+        Args:
+            mgl: ``m1 g l1`` [N m].
+            m22: ``M22`` [kg m^2].
+        """
+        idx = [0, 2]
+        lam = sla.eigh(np.diag([-mgl, m22]) / 2.0, self.P[np.ix_(idx, idx)], eigvals_only=True)
+        return float(self.level * lam[0]), float(self.level * lam[-1])
+
     def rate_at_upright(self) -> float:
         """The largest ``|de|`` at ``e = 0`` with the arm at rest [rad/s]."""
         return float(math.sqrt(self.level / self.P[2, 2]))
@@ -293,6 +310,8 @@ def lyapunov_region(
     torque_limit: float = math.inf,
     *,
     weight: np.ndarray | None = None,
+    linear: tuple[np.ndarray, np.ndarray] | None = None,
+    law: Callable[[np.ndarray], float] | None = None,
     substep: float = 1e-3,
     samples: int = 300,
     margin: float = 0.5,
@@ -316,11 +335,16 @@ def lyapunov_region(
     The catch level is ``margin * c``: a state measured inside it (quantised angles, estimated
     rates) is still inside the verified set.
 
+    A law on another input than the torque (the arm acceleration of
+    :class:`~furuta_pin.controllers.acceleration_lqr.AccelerationDLQR`) passes ``linear``, the
+    ``(A, B)`` its gain ``K`` acts on, and ``law``, its torque at a state; step 3 then applies
+    ``law(x)``, clipped, to the nonlinear plant.
+
     Raises:
         ControllerError: the sampled linear closed loop is not stable, or no level passes the check.
     """
     K = np.asarray(K, dtype=float).reshape(1, 4)
-    A, B = linearise(model)
+    A, B = linearise(model) if linear is None else linear
     Ad, Bd = zoh(A, B, ts)
     Acl = Ad - Bd @ K
     rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
@@ -338,7 +362,7 @@ def lyapunov_region(
     rng = np.random.default_rng(seed)
     for _ in range(60):
         X = _sample_ellipsoid(P, level, samples, rng)
-        if _decreases(model, K, P, X, torque_limit, h, m):
+        if _decreases(model, K, P, X, torque_limit, h, m, law):
             break
         level *= 0.8
     else:
@@ -350,12 +374,19 @@ def lyapunov_region(
 
 
 def _decreases(
-    model: FurutaModel, K: np.ndarray, P: np.ndarray, X: np.ndarray, limit: float, h: float, m: int
+    model: FurutaModel,
+    K: np.ndarray,
+    P: np.ndarray,
+    X: np.ndarray,
+    limit: float,
+    h: float,
+    m: int,
+    law: Callable[[np.ndarray], float] | None = None,
 ) -> bool:
-    """Whether ``V(x_next) < V(x)`` for every row of ``X`` over one held sample."""
+    """Whether ``V(x_next) < V(x)`` for every row of ``X`` over one held sample (torque ``law``, else ``-K x``)."""
     k = K.reshape(-1)
     for x in X:
-        u = min(max(-float(k @ x), -limit), limit)
+        u = min(max(-float(k @ x) if law is None else law(x), -limit), limit)
 
         def f(s: np.ndarray, u: float = u) -> np.ndarray:
             return model.dynamics(s, u)

@@ -30,6 +30,25 @@ by default, so the default is the law above):
 * ``kp_arm``, ``kd_arm``: an arm PD term ``- kp_arm theta_arm - kd_arm dtheta_arm``
   added to ``a`` (the arm is otherwise not regulated and drifts by turns).
 
+``coupled=True`` (the rig-scaled law of :meth:`AstromFurutaSwingUp.scaled`, the default run's)
+regulates the pendulum's energy in the frame of the turning arm instead, the Jacobi integral
+
+    E_J = M22 dtheta_pend^2 / 2 + V(theta_pend) - V(0) - (M11(theta_pend) - M11(0)) dtheta_arm^2 / 2,
+
+which equals ``E_p`` at the upright. With the arm acceleration ``a`` imposed by the partial
+feedback linearisation, the pendulum row of the full model ``M22 ddtheta_pend = -M12 a +
+M11' dtheta_arm^2 / 2 - V'`` gives ``dE_J/dt = -a (M12 dtheta_pend + (M11 - M11(0)) dtheta_arm)``
+exactly (``M`` depends on ``theta_pend`` alone on a level base): no centripetal drift, which
+under the classical law throws ``E_p`` off by tenths of ``m1 g l1`` on a rig whose pendulum
+outweighs its arm (it swings the arm fast). The coupled law is
+
+    a = sat_{a_max}( k ((E_J - E_0) / (m1 g l1)) sign(M12 dtheta_pend) ) - kd_arm dtheta_arm,
+
+saturated again to ``a_max``: the switching uses the pendulum's part of the coupling only
+(switching on the whole of it, ``a`` drives its own arm-rate term to zero and the pumping stalls
+in a sliding mode), and the energy term saturates on its own, so that the arm damping cannot
+overrule it.
+
 From rest exactly at the bottom ``sign(dtheta cos theta) = 0``; the law then kicks
 with ``sign = +1`` (a real rig starts from its sensor noise; a simulation does not).
 """
@@ -49,11 +68,6 @@ from furuta_pin.validate import require_number
 
 __all__ = ["ASTROM_UNITS", "AstromFurutaSwingUp"]
 
-#: The gains of :meth:`AstromFurutaSwingUp.scaled` in the rig's units: the pivot acceleration
-#: limit ``L0 a_max`` as a fraction of ``g``, the energy gain ``k`` in units of ``a_max``, the
-#: arm PD in units of ``w0^2`` and ``w0``. They are the textbook rig's hand-tuned ``astrom``
-#: entry (k = 60, a_max = 30 rad/s^2, PD 3 1/s^2, 3 1/s) divided by its scales
-#: (g / L0 = 63.3 rad/s^2, w0 = 7.12 rad/s), rounded.
 #: The largest magnitude of the energy integral [m1 g l1].
 INTEGRAL_CLAMP = 0.15
 
@@ -61,10 +75,19 @@ INTEGRAL_CLAMP = 0.15
 #: while the law pumps from hanging).
 INTEGRAL_BAND = 0.2
 
+#: The share of the torque limit the clipped acceleration may ask of the linearising torque [-].
+TORQUE_SHARE = 0.95
+
+#: The gains of :meth:`AstromFurutaSwingUp.scaled` in the rig's units: the pivot acceleration
+#: limit ``L0 a_max`` as a fraction of ``g``, the energy gain ``k`` in units of ``a_max``, the
+#: arm damping in units of ``w0`` and the energy integral in units of ``w0``. They are the
+#: textbook rig's hand-tuned ``astrom`` entry (k = 60, a_max = 30 rad/s^2, arm rate 3 1/s)
+#: divided by its scales (g / L0 = 63.3 rad/s^2, w0 = 7.12 rad/s), rounded. The entry's arm
+#: position gain (3 1/s^2) is not carried over: the default run holds the arm where it is caught,
+#: and a position term on an arm that has turned several times overrules the energy law.
 ASTROM_UNITS: dict[str, float] = {
     "pivot_g": 0.5,
     "k_per_a_max": 6.0,
-    "kp_w0sq": 0.06,
     "kd_w0": 0.42,
     "ki_w0": 0.08,
 }
@@ -84,6 +107,13 @@ class AstromFurutaSwingUp(Controller):
             to ``+-INTEGRAL_CLAMP`` in units of ``m1 g l1`` and run only within ``INTEGRAL_BAND`` of
             the target, removes the steady energy shortfall
             that bearing damping leaves under a proportional law.
+        coupled: regulate the Jacobi energy ``E_J`` in the arm's frame (see the module docstring)
+            instead of ``E_p``.
+        torque_limit: the actuator's limit [N m] (``math.inf``: none); the commanded acceleration is
+            clipped, state by state, to the range whose linearising torque stays within
+            :data:`TORQUE_SHARE` of it (the arm's effective inertia ``M11 - M12^2/M22`` grows
+            several-fold from hanging to horizontal on a rig whose pendulum outweighs its arm, where
+            a fixed ``a_max`` would saturate the torque and break the linearisation).
     """
 
     name = "swingup_astrom"
@@ -97,6 +127,8 @@ class AstromFurutaSwingUp(Controller):
         kp_arm: float = 0.0,
         kd_arm: float = 0.0,
         ki: float = 0.0,
+        coupled: bool = False,
+        torque_limit: float = math.inf,
     ) -> None:
         for nm, value in (("k", k), ("a_max", a_max)):
             require_number(f"AstromFurutaSwingUp '{nm}'", value, error=ControllerError)
@@ -109,9 +141,14 @@ class AstromFurutaSwingUp(Controller):
         self.kp_arm = kp_arm
         self.kd_arm = kd_arm
         self.ki = ki
+        self.coupled = bool(coupled)
+        if not torque_limit > 0:
+            raise ControllerError(f"AstromFurutaSwingUp 'torque_limit' must be > 0 N m, got {torque_limit!r}")
+        self.torque_limit = float(torque_limit)
         self.reset()
         M = model.mass_matrix(np.zeros(2))
         self._m22 = float(M[1, 1])
+        self._m11_up = float(M[0, 0])
         self._mgl = float(-model.potential_energy(np.array([0.0, math.pi])) / 2.0)
 
     @classmethod
@@ -120,7 +157,9 @@ class AstromFurutaSwingUp(Controller):
 
         ``a_max = min(0.5 g / L0, 0.8 tau_max / (M11 - M12^2/M22))``: half a ``g`` at the pivot,
         but never more than 80 % of what the torque limit gives the arm's effective inertia
-        (hanging); ``k = 2 a_max``; the arm PD ``0.06 w0^2``, ``0.42 w0``.
+        (hanging), and clipped state by state to what the limit delivers; ``k = 6 a_max``; arm
+        damping ``0.42 w0`` and no arm position term; the energy integral ``0.08 w0``; the coupled
+        (Jacobi) energy.
 
         Args:
             model: the plant model.
@@ -137,9 +176,11 @@ class AstromFurutaSwingUp(Controller):
             k=u["k_per_a_max"] * a_max,
             a_max=a_max,
             e_margin=e_margin,
-            kp_arm=u["kp_w0sq"] * w0**2,
+            kp_arm=0.0,
             kd_arm=u["kd_w0"] * w0,
             ki=u["ki_w0"] * w0,
+            coupled=True,
+            torque_limit=scales.torque_limit,
         )
 
     @property
@@ -148,8 +189,19 @@ class AstromFurutaSwingUp(Controller):
         return self.e_margin * self._mgl
 
     def pendulum_energy(self, x: np.ndarray) -> float:
-        """``E_p`` [J], zero upright at rest, ``-2 m1 g l1`` hanging."""
-        return 0.5 * self._m22 * float(x[3]) ** 2 + self._mgl * (math.cos(float(x[1])) - 1.0)
+        """``E_p`` [J] (``E_J`` when ``coupled``), zero upright at rest, ``-2 m1 g l1`` hanging at rest."""
+        if not self.coupled:
+            return 0.5 * self._m22 * float(x[3]) ** 2 + self._mgl * (math.cos(float(x[1])) - 1.0)
+        return self._jacobi(x)[0]
+
+    def _jacobi(self, x: np.ndarray) -> tuple[float, float]:
+        """``(E_J, M12 dtheta_pend + (M11 - M11(0)) dtheta_arm)`` at ``x`` (the coupled law's terms)."""
+        q = np.array((float(x[0]), float(x[1])))
+        M = self.model.mass_matrix(q)
+        d11 = float(M[0, 0]) - self._m11_up
+        drop = self.model.potential_energy(q) - self.model.potential_energy(np.array((q[0], 0.0)))
+        energy = 0.5 * float(M[1, 1]) * float(x[3]) ** 2 + drop - 0.5 * d11 * float(x[2]) ** 2
+        return energy, float(M[0, 1]) * float(x[3])
 
     def reset(self) -> None:
         """Clear the energy integral."""
@@ -166,17 +218,31 @@ class AstromFurutaSwingUp(Controller):
 
     def arm_acceleration(self, x: np.ndarray, t: float | None = None) -> float:
         """The commanded arm acceleration [rad/s^2] (``t`` [s] advances the energy integral)."""
-        s = float(x[3]) * math.cos(float(x[1]))
-        err = (self.pendulum_energy(x) - self.target_energy) / self._mgl
+        if self.coupled:
+            energy, s = self._jacobi(x)
+        else:
+            energy, s = self.pendulum_energy(x), float(x[3]) * math.cos(float(x[1]))
+        err = (energy - self.target_energy) / self._mgl
         if t is not None:
             err += self._integrate(t, err)
         sign = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
         if sign == 0.0 and err < 0.0 and float(x[3]) == 0.0:
             sign = 1.0  # at rest below the target, kick in a fixed direction to start
-        a = self.k * err * sign - self.kp_arm * float(x[0]) - self.kd_arm * float(x[2])
+        arm = -self.kp_arm * float(x[0]) - self.kd_arm * float(x[2])
+        if self.coupled:  # the energy term saturates on its own: the arm PD cannot overrule it
+            a = max(-self.a_max, min(self.a_max, self.k * err * sign)) + arm
+        else:
+            a = self.k * err * sign + arm
         return max(-self.a_max, min(self.a_max, a))
 
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Arm torque [N m]."""
         x = np.asarray(x, dtype=float)
-        return torque_for_arm_acceleration(self.model, x, self.arm_acceleration(x, t))
+        a = self.arm_acceleration(x, t)
+        if math.isinf(self.torque_limit):
+            return torque_for_arm_acceleration(self.model, x, a)
+        tau0 = torque_for_arm_acceleration(self.model, x, 0.0)
+        inertia = torque_for_arm_acceleration(self.model, x, 1.0) - tau0  # M11 - M12^2/M22 > 0
+        room = TORQUE_SHARE * self.torque_limit
+        a = max((-room - tau0) / inertia, min((room - tau0) / inertia, a))
+        return tau0 + inertia * a
