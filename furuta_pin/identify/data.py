@@ -25,6 +25,7 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -32,12 +33,17 @@ from furuta_pin.errors import DataError
 from furuta_pin.files import DEFAULT_MAX_BYTES
 from furuta_pin.table import read_table, write_table
 
+if TYPE_CHECKING:
+    from furuta_pin.model.dynamics import FurutaModel
+
 __all__ = [
     "MIN_SAMPLES",
     "OPTIONAL",
     "REQUIRED",
     "MeasuredLog",
+    "check_against_model",
     "covered_duration",
+    "natural_period",
     "read_log",
     "write_columns",
     "write_log",
@@ -51,6 +57,8 @@ MIN_SAMPLES = 5  # [-] the rates' 5-point difference (how long a log must be: .s
 UNIFORM_TOL = 0.01  # [-] largest relative deviation of a sample interval from the median
 DEGREE_RANGE = 100.0  # [rad] an angle range above this looks like degrees
 MAX_MAGNITUDE = 1e100  # [SI] beyond this a value is no measurement: its square overflows the fits
+MAX_PERIOD_FRACTION = 0.25  # [-] a sample period above this fraction of the natural period holds no pendulum
+_TIME_UNITS = ((1e3, "milliseconds"), (1e6, "microseconds"), (1e9, "nanoseconds"))
 
 
 @dataclass(frozen=True)
@@ -203,6 +211,83 @@ def validate(log: MeasuredLog) -> None:
             raise DataError(
                 f"{src}: column '{name}' spans {span:.4g}; expected radians (a range above {DEGREE_RANGE:g} "
                 "looks like degrees; --multi-turn if the rig really turned that far)"
+            )
+
+
+def natural_period(model: FurutaModel) -> float:
+    """The hanging pendulum's small-oscillation period with the arm held, ``2 pi sqrt(M22 / (dG2/dq2))`` [s].
+
+    ``M22`` and the gravity stiffness ``dG2/dq2`` are the model's at ``q = (0, pi)`` (the
+    linearised second row of (15.6) with the arm fixed); the stiffness is a central
+    difference of :meth:`~furuta_pin.model.dynamics.FurutaModel.gravity`.
+    """
+    q = np.array([0.0, math.pi])
+    h = 1e-6
+    stiffness = (model.gravity(q + [0.0, h])[1] - model.gravity(q - [0.0, h])[1]) / (2 * h)
+    m22 = float(model.mass_matrix(q)[1, 1])
+    if not (stiffness > 0 and m22 > 0):
+        return math.inf
+    return float(2 * math.pi * math.sqrt(m22 / stiffness))
+
+
+def _longest_run(log: MeasuredLog) -> slice:
+    if log.segment is None:
+        return slice(0, log.n)
+    edges = [0, *(np.flatnonzero(np.diff(log.segment) != 0) + 1).tolist(), log.n]
+    a, b = max(zip(edges[:-1], edges[1:]), key=lambda ab: ab[1] - ab[0])
+    return slice(a, b)
+
+
+def check_against_model(log: MeasuredLog, model: FurutaModel) -> None:
+    """Refuse a log whose units or pendulum zero cannot be the model's; nothing is rescaled or shifted.
+
+    Two checks, both from the rig's dynamics:
+
+    * **time unit**: a sampled loop whose period exceeds :data:`MAX_PERIOD_FRACTION` of the
+      pendulum's natural period (:func:`natural_period`) samples a swing fewer than 4 times
+      and cannot hold a Furuta pendulum, so ``t`` is not in seconds (the message names the
+      unit that would give a plausible period: milliseconds, microseconds or nanoseconds);
+    * **pendulum zero**: the least-squares fit of the pendulum's equation
+      (:func:`furuta_pin.io.zero.gravity_hanging_angle`, the second row of (15.6)) gives its
+      stable equilibrium; in the package's convention that is pi (mod 2 pi). An equilibrium
+      at 0 (mod 2 pi) means the log measures ``theta_pend`` from hanging (the QUBE's
+      convention). The fit is used only when conclusive: the pendulum swings (range above
+      0.1 rad over at least 2 s) and the equilibrium is within 0.35 rad of a multiple of pi.
+
+    Raises:
+        DataError: one line naming the file, the column and the expected form.
+    """
+    from furuta_pin.io.zero import PI_TOL, gravity_hanging_angle
+
+    src = log.source
+    run = _longest_run(log)
+    t = log.t[run]
+    ts = float(np.median(np.diff(t))) if t.size > 1 else log.ts
+    period = natural_period(model)
+    if ts > MAX_PERIOD_FRACTION * period:
+        hint = next(
+            (
+                f"; if t is in {unit}, convert it to seconds ({ts / f:.6g} s)"
+                for f, unit in _TIME_UNITS
+                if ts / f <= MAX_PERIOD_FRACTION * period
+            ),
+            "",
+        )
+        raise DataError(
+            f"{src}: column 't': sample period {ts:.6g} s is above {MAX_PERIOD_FRACTION:g} of the pendulum's "
+            f"natural period {period:.3g} s, and a loop that slow cannot hold a Furuta pendulum; "
+            f"expected t in seconds{hint}"
+        )
+    x = log.theta_pend[run]
+    if x.size > int(2.0 / ts) and float(np.ptp(x)) > 0.1:
+        qh, w2 = gravity_hanging_angle(x, ts, log.theta_arm[run])
+        k = round(qh / math.pi)
+        if w2 > 1.0 and abs(qh - k * math.pi) <= PI_TOL and k % 2 == 0:
+            raise DataError(
+                f"{src}: column 'theta_pend': the pendulum's stable equilibrium fits at {qh:.3g} rad, so the log "
+                "measures it from hanging; expected the package's convention (0 upright, pi hanging): add pi to "
+                "theta_pend (python -m furuta_pin.io convert does this for qube_tdms, ntnu_csv and "
+                "plotjuggler_ros2 sources)"
             )
 
 

@@ -15,7 +15,7 @@ import numpy as np
 from furuta_pin.description.rig import Rig
 from furuta_pin.identify.base_params import BaseParameters, base_parameters
 from furuta_pin.identify.candidate import CandidateEffect
-from furuta_pin.identify.data import MeasuredLog
+from furuta_pin.identify.data import MeasuredLog, check_against_model
 from furuta_pin.identify.effects import Effect, EffectContext, registry
 from furuta_pin.identify.fit import UNFIXED_SCALE, FitResult, Fitter
 from furuta_pin.identify.momentum import MomentumRegressor
@@ -202,6 +202,7 @@ def identify(
         URDFError: the model is not supported (arm axis not along gravity).
     """
     cfg = config or IdentifyConfig()
+    check_against_model(log, model)
     regressor = MomentumRegressor(model)
     bp = base_parameters(model, regressor)
     prep = prepare_segments(log, regressor, cfg.regression, bp.nb)
@@ -286,6 +287,7 @@ def validate(log: MeasuredLog, saved: SavedModel, config: IdentifyConfig | None 
     """
     cfg = config or IdentifyConfig()
     model = saved.model
+    check_against_model(log, model)
     regressor = MomentumRegressor(model)
     bp = base_parameters(model, regressor)
     prep = prepare_segments(log, regressor, cfg.regression, bp.nb)
