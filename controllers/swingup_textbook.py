@@ -264,7 +264,8 @@ class TextbookSwingUp(Controller):
         if math.isnan(u):
             # k_w / k_E too small for this energy: (15.10) is singular. Report, do not divide.
             raise ControllerError(
-                f"(15.10) denominator k_E E + k_w (J1 + m1 l1^2) / det M = {den:.4g} <= 0 at x = {list(x)}; "
+                f"(15.10) denominator k_E E + k_w (J1 + m1 l1^2) / det M = {den:.4g} <= 0 at x = "
+                f"[{', '.join(f'{float(v):.4g}' for v in x)}]; "
                 "increase k_w / k_E"
             )
         return float(u)

@@ -154,6 +154,11 @@ def parse_candidate(text: str) -> tuple[str, Expression]:
     head, sep, rest = body.partition(":")
     if sep and head.strip() in JOINTS:
         joint, body = head.strip(), rest
+    elif sep and head.strip().isidentifier() and not rest.startswith("="):  # "name: EXPR", not "x := y"
+        raise DataError(
+            f"candidate {body.strip()!r}: expected {' or '.join(repr(j + ':') for j in JOINTS)} before the "
+            f"expression, got {head.strip()!r}"
+        )
     return joint, Expression(body)
 
 

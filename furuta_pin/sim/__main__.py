@@ -321,6 +321,27 @@ def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[o
     return tuple(comps)
 
 
+def _check_start(scenario: object, controller: object) -> None:
+    """Refuse, before the run, a controller whose law is undefined at the start state.
+
+    The controller of :func:`~furuta_pin.sim.scenario.build` is a throw-away copy (the run
+    builds its own), so evaluating it once at ``x0`` changes nothing the run sees.
+    """
+    import numpy as np
+
+    from furuta_pin.errors import ControllerError
+
+    x0 = np.array(scenario.x0, dtype=float)  # type: ignore[attr-defined]  # a Scenario
+    try:
+        controller(0.0, x0)  # type: ignore[operator]  # a Controller
+    except ControllerError as exc:
+        state = ", ".join(f"{v:.4g}" for v in x0)
+        raise UsageError(
+            f"rig {scenario.rig!r}: controller {scenario.controller!r} cannot run from the start state "  # type: ignore[attr-defined]  # a Scenario
+            f"x0 = [{state}]: {exc}"
+        ) from None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     from furuta_pin.sim.scenario import Scenario, build, run_scenario
@@ -375,7 +396,8 @@ def main(argv: list[str] | None = None) -> int:
         scenario = Scenario(**fields)  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
         _check_budget(args, _timing(args))  # before build(): a design at ts = 1e9 s would not converge
         check_frames(args, scenario.duration)
-        config = build(scenario)[2]  # validate names and settings before any work
+        _, probe, config, _ = build(scenario)  # validate names and settings before any work
+        _check_start(scenario, probe)
         _check_budget(args, config)
         out = Path(args.out)
         _check_out(out)
