@@ -82,9 +82,12 @@ def _identify(args: argparse.Namespace) -> int:
     log = read_log(Path(args.log), max_bytes=args.max_bytes, lift="--max-bytes")
     x, u, t = log["theta_arm"], log["tau"], log["t"]
     if args.step == 1:
-        r = idf.coulomb_viscous_fit(
-            x, u, t, direction=args.direction, v_min=args.v_min, tau_filter=args.tau_filter
-        )
+        try:
+            r = idf.coulomb_viscous_fit(
+                x, u, t, direction=args.direction, v_min=args.v_min, tau_filter=args.tau_filter
+            )
+        except DataError as exc:  # the fit's own refusal: name the file it came from
+            raise DataError(f"{args.log}: {exc}") from None
         print(f"J_a = {r.inertia:.6g} kg m^2\nsigma2 = {r.sigma2:.6g} N m s/rad\ntau_c = {r.tau_c:.6g} N m")
     elif args.step == 2:
         tp, tn = idf.breakaway_torque(u, t, args.t_start)

@@ -161,7 +161,8 @@ def coulomb_viscous_fit(
     docs/friction.md).
 
     Raises:
-        DataError: bad arrays, or fewer than 10 samples move faster than ``v_min``.
+        DataError: bad arrays, fewer than 10 samples move faster than ``v_min``, or the fit is
+            not dissipative (``J_a <= 0``, ``sigma2 < 0`` or ``tau_c < 0``: not the step's experiment).
     """
     x, u, t = _arrays(x, u, t, 10, "step 1")
     T = float(np.mean(np.diff(t)))
@@ -180,6 +181,19 @@ def coulomb_viscous_fit(
     phi = np.column_stack([a_f[sel], v_f[sel], s_f[sel]])
     theta = np.linalg.pinv(phi) @ u_f[sel]
     logger.debug("step 1 (%+d): theta = %s from %d samples", direction, theta, k)
+    for name, value, unit in (
+        ("J_a", theta[0], "kg m^2"),
+        ("sigma2", theta[1], "N m s/rad"),
+        ("tau_c", theta[2], "N m"),
+    ):
+        bad = not value > 0 if name == "J_a" else value < 0  # an inertia must be positive, friction >= 0
+        if bad:
+            raise DataError(
+                f"step 1: the fit gives {name} = {value:.6g} {unit} in direction {direction:+d}, "
+                f"{'no inertia' if name == 'J_a' else 'a friction that feeds energy in'}: the log does not look like "
+                "step 1's experiment; expected constant-velocity runs of the decoupled arm (a square-wave "
+                "torque whose half periods reach a steady speed, pendulum removed or locked)"
+            )
     return Step1Result(float(theta[0]), float(theta[1]), float(theta[2]), k)
 
 
