@@ -28,9 +28,11 @@ __all__ = [
     "EXIT_OK",
     "EXIT_RUN",
     "EXIT_USAGE",
+    "OVERWRITE",
     "Parser",
     "UsageError",
     "add_max_bytes",
+    "add_overwrite",
     "attach_values",
     "exit_status",
     "floats",
@@ -150,8 +152,12 @@ def guard_paths(
     output_dirs: Mapping[str, tuple[PathLike | None, Sequence[str]]] | None = None,
     max_bytes: int = DEFAULT_MAX_BYTES,
     create_parents: bool = False,
+    overwrite: bool = False,
 ) -> None:
     """Check every input and output of a command before any work (:mod:`furuta_pin.files`).
+
+    An existing output file is refused unless ``overwrite`` (the command's ``--overwrite``,
+    :func:`add_overwrite`); an output is never an input.
 
     Args:
         inputs: the files the command reads (None entries are skipped).
@@ -159,6 +165,7 @@ def guard_paths(
         output_dirs: flag -> (folder, the names written inside it) (None skipped).
         max_bytes: the size cap of an input [bytes], raised with ``--max-bytes``.
         create_parents: the writers create missing parent folders of ``outputs``.
+        overwrite: existing output files may be replaced.
 
     Raises:
         UsageError: a non-positive ``max_bytes``.
@@ -172,10 +179,22 @@ def guard_paths(
         check_input(src, max_bytes=max_bytes, lift="--max-bytes")
     for label, out in (outputs or {}).items():
         if out is not None:
-            check_output_file(out, ins, label=label, create_parent=create_parents)
+            check_output_file(
+                out, ins, label=label, create_parent=create_parents, overwrite=overwrite, allow=OVERWRITE
+            )
     for label, (folder, names) in (output_dirs or {}).items():
         if folder is not None:
-            check_output_dir(folder, names, ins, label=label)
+            check_output_dir(folder, names, ins, label=label, overwrite=overwrite, allow=OVERWRITE)
+
+
+OVERWRITE = "--overwrite"  # the one flag of every writing command that lets it replace existing outputs
+
+
+def add_overwrite(parser: argparse.ArgumentParser) -> None:
+    """Add ``--overwrite`` to a command that writes files: without it an existing output is refused."""
+    parser.add_argument(
+        OVERWRITE, action="store_true", help="replace existing output files (default: refuse them)"
+    )
 
 
 def exit_status(exc: BaseException, label: str = "output") -> int:

@@ -7,7 +7,9 @@ Every command line reads its inputs and plans its outputs through this module, s
   larger than a stated cap (:data:`DEFAULT_MAX_BYTES` unless the caller raises it);
 * an output never resolves to an input: the same path, a symlink to it or a hard
   link of it (same device and inode) is refused before any work;
-* an output's folder exists (or can be created) and is writable, checked before any work.
+* an output's folder exists (or can be created) and is writable, checked before any work;
+* an output file that already exists is refused unless the caller allows replacing it
+  (``overwrite``; a command line's ``--overwrite``): nothing is replaced by surprise.
 
 Errors are :class:`PathError` (a :class:`~furuta_pin.errors.DataError`), one line naming
 the file and the expected form. The caller says how a limit is lifted (``lift``), so
@@ -168,6 +170,8 @@ def check_output_file(
     *,
     label: str = "output",
     create_parent: bool = False,
+    overwrite: bool = False,
+    allow: str = "overwrite=True",
 ) -> Path:
     """Return ``path`` if it can be written and is none of ``inputs``; nothing is written.
 
@@ -177,10 +181,13 @@ def check_output_file(
         label: what the path is, for the message (a command line passes its flag).
         create_parent: the writer creates a missing parent folder (then its nearest existing
             ancestor must be writable); otherwise the parent must exist.
+        overwrite: an existing file may be replaced (never an input).
+        allow: how the caller allows replacing it (named in the message).
 
     Raises:
         PathError: the path is an input (same file, symlink or hard link), a folder, a
-            non-regular file, or its folder is missing or not writable.
+            non-regular file, an existing file without ``overwrite``, or its folder is
+            missing or not writable.
     """
     p = Path(path)
     for src in inputs:
@@ -190,6 +197,8 @@ def check_output_file(
         raise PathError(f"{label} {p} is a directory; expected a file name such as {p / 'out'}")
     if p.exists() and not p.is_file():
         raise PathError(f"{label} {p} exists and is not a regular file; expected a file path")
+    if p.exists() and not overwrite:
+        raise PathError(f"{label} {p}: exists; expected a new file ({allow} replaces it)")
     if p.exists() and not os.access(p, os.W_OK):
         raise PathError(f"{label} {p} exists and is not writable")
     parent = p.parent if str(p.parent) else Path(".")
@@ -205,6 +214,8 @@ def check_output_dir(
     inputs: Iterable[str | os.PathLike[str]] = (),
     *,
     label: str = "output folder",
+    overwrite: bool = False,
+    allow: str = "overwrite=True",
 ) -> Path:
     """Return ``folder`` if it is (or can be created as) a writable folder whose ``files`` are no input.
 
@@ -213,9 +224,12 @@ def check_output_dir(
         files: the names the run will write inside it.
         inputs: every file the same run reads.
         label: what the folder is, for the message.
+        overwrite: existing ``files`` may be replaced (never an input).
+        allow: how the caller allows replacing them (named in the message).
 
     Raises:
-        PathError: not a folder, not writable, or one of its outputs is an input.
+        PathError: not a folder, not writable, one of its outputs is an input, or one
+            exists without ``overwrite``.
     """
     d = Path(folder)
     if d.exists() and not d.is_dir():
@@ -228,4 +242,6 @@ def check_output_dir(
                 raise PathError(f"{label} {d} would overwrite the input file {src} with {name}")
         if target.is_dir():
             raise PathError(f"{label} {d}: {target} is a directory; expected room for the file {name}")
+        if target.exists() and not overwrite:
+            raise PathError(f"{label} {d}: {target} exists; expected a new file ({allow} replaces it)")
     return d

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from furuta_pin.budget import MAX_FRAMES, require_within
-from furuta_pin.cli import Parser, UsageError, add_max_bytes, exit_status, guard_paths
+from furuta_pin.cli import Parser, UsageError, add_max_bytes, add_overwrite, exit_status, guard_paths
 from furuta_pin.errors import FurutaError
 
 __all__ = ["add_viz_arguments", "check_frames", "handle_viz_arguments", "main"]
@@ -245,10 +245,12 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--rig", default=None, help="preset name or URDF path (default: the log's rig)")
     add_viz_arguments(rp)
     add_max_bytes(rp)
+    add_overwrite(rp)
     pp = sub.add_parser("plot", help="redraw the simulator's PNG figure from a saved run")
     pp.add_argument("csv", type=Path, help="the run's sim.csv")
     pp.add_argument("--out", type=_output_file, default=None, help="PNG file (default: next to the CSV)")
     add_max_bytes(pp)
+    add_overwrite(pp)
     return parser
 
 
@@ -268,7 +270,9 @@ def main(argv: list[str] | None = None) -> int:
             outputs = {"--out": args.out}
         else:
             outputs = {"--html": args.html}
-        guard_paths(inputs=[args.csv, rig_file], outputs=outputs, max_bytes=args.max_bytes)
+        guard_paths(
+            inputs=[args.csv, rig_file], outputs=outputs, max_bytes=args.max_bytes, overwrite=args.overwrite
+        )
         log = read_csv_log(args.csv, args.max_bytes)
         if args.command == "replay":
             check_frames(args, float(log.t[-1] - log.t[0]))

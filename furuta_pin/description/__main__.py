@@ -9,7 +9,15 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from furuta_pin.cli import Parser, UsageError, exit_status, given_flags, guard_paths, refuse_conflicts
+from furuta_pin.cli import (
+    Parser,
+    UsageError,
+    add_overwrite,
+    exit_status,
+    given_flags,
+    guard_paths,
+    refuse_conflicts,
+)
 from furuta_pin.description.rig import PRESETS
 from furuta_pin.description.urdf import write_urdf
 from furuta_pin.errors import FurutaError
@@ -31,6 +39,7 @@ def _parser() -> Parser:
         default=None,
         help="write every preset URDF into DIR (default: ./urdf), an existing writable folder",
     )
+    add_overwrite(parser)
     return parser
 
 
@@ -49,9 +58,9 @@ def main(argv: list[str] | None = None) -> int:
             if not out.is_dir():
                 raise UsageError(f"--write-presets: {out} is not an existing directory")
             names = [f"{name}.urdf" for name in PRESETS]
-            guard_paths(output_dirs={"--write-presets": (out, names)})
+            guard_paths(output_dirs={"--write-presets": (out, names)}, overwrite=args.overwrite)
             for name in names:
-                guard_paths(outputs={"--write-presets": out / name})
+                guard_paths(outputs={"--write-presets": out / name}, overwrite=args.overwrite)
             for name, rig in PRESETS.items():
                 (out / f"{name}.urdf").write_text(write_urdf(rig), encoding="utf-8")
                 print(out / f"{name}.urdf")

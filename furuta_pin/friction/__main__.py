@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from furuta_pin.budget import MAX_STEPS, require_within
-from furuta_pin.cli import Parser, UsageError, exit_status, guard_paths
+from furuta_pin.cli import Parser, UsageError, add_overwrite, exit_status, guard_paths
 from furuta_pin.errors import DataError, FurutaError
 from furuta_pin.files import DEFAULT_MAX_BYTES
 from furuta_pin.friction import experiments as ex
@@ -196,6 +196,7 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="write a simulated arm-only experiment log")
     s.add_argument("experiment", choices=("square", "limit_cycle", "sine", "plateaus", "ramp", "step"))
     s.add_argument("--out", required=True)
+    add_overwrite(s)
     s.add_argument("--duration", type=float, default=4.0)
     s.add_argument("--ppr", type=int, default=1024)
     s.add_argument("--inertia", type=float, default=None, help=f"J_a [kg m^2] (default {DEFAULT_INERTIA:g})")
@@ -246,7 +247,7 @@ def _check(args: argparse.Namespace, argv: list[str]) -> None:
             require_number("--inertia", args.inertia, error=UsageError)
         if args.max_steps <= 0:
             raise UsageError(f"--max-steps must be a whole number > 0, got {args.max_steps}")
-        guard_paths(outputs={"--out": args.out})
+        guard_paths(outputs={"--out": args.out}, overwrite=args.overwrite)
     if getattr(args, "ppr", 1) < 0:
         raise UsageError(f"--ppr must be a whole number of counts >= 0, got {args.ppr}")
 

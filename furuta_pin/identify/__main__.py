@@ -13,7 +13,7 @@ import math
 import sys
 from typing import TYPE_CHECKING
 
-from furuta_pin.cli import Parser, add_max_bytes, guard_paths, number
+from furuta_pin.cli import Parser, add_max_bytes, add_overwrite, guard_paths, number
 from furuta_pin.errors import FurutaError
 
 if TYPE_CHECKING:
@@ -52,6 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log the selection rounds")
     add_max_bytes(p)
+    add_overwrite(p)
     p.add_argument(
         "--save-model", metavar="DIR", help="write DIR/model.urdf and DIR/effects.json (a new folder)"
     )
@@ -100,7 +101,9 @@ def _options(args: argparse.Namespace) -> None:
     if args.validate and (args.save_model or args.candidate):
         raise DataError("--validate fits nothing: it takes neither --save-model nor --candidate")
     if args.save_model:
-        check_save_target(args.save_model, [*args.log, *([args.report] if args.report else [])])
+        check_save_target(
+            args.save_model, [*args.log, *([args.report] if args.report else [])], overwrite=args.overwrite
+        )
 
 
 def _validate(args: argparse.Namespace, config: IdentifyConfig, log: MeasuredLog) -> dict[str, object]:
@@ -127,6 +130,8 @@ def _save(args: argparse.Namespace, ident: Identification) -> dict[str, str]:
         ident.log.ts,
         ident.log.source,
         inputs=list(args.log),
+        overwrite=args.overwrite,
+        log_t=ident.log.t,
     )
     return {"model": str(paths["urdf"]), "effects": str(paths["effects"])}
 
@@ -161,6 +166,7 @@ def _synth_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="excitation seed (default 0)")
     p.add_argument("--errors", action="store_true", help="the true rig differs from the preset (+-10 %%)")
     p.add_argument("--out", required=True, help="the CSV log to write (a new file)")
+    add_overwrite(p)
     return p
 
 
@@ -206,8 +212,7 @@ def synth_main(argv: list[str]) -> int:
         from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS, SyntheticSpec, generate
 
         out = Path(args.out)
-        if out.exists():
-            raise DataError(f"--out {out}: exists; synth never overwrites a file")
+        guard_paths(outputs={"--out": out}, overwrite=args.overwrite)
         if not (math.isfinite(args.duration) and args.duration > 0):
             raise DataError(f"--duration must be a number of seconds > 0, got {args.duration!r}")
         for text in args.outside:
@@ -255,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
             outputs={"--report": args.report},
             output_dirs={"--plots": (args.plots, PLOT_FILES)},
             max_bytes=args.max_bytes,
+            overwrite=args.overwrite,
         )
     except SystemExit as exc:  # --help
         return int(exc.code or 0)

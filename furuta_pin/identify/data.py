@@ -45,6 +45,7 @@ __all__ = [
     "covered_duration",
     "natural_period",
     "read_log",
+    "sample_period",
     "write_columns",
     "write_log",
 ]
@@ -212,6 +213,32 @@ def validate(log: MeasuredLog) -> None:
                 f"{src}: column '{name}' spans {span:.4g}; expected radians (a range above {DEGREE_RANGE:g} "
                 "looks like degrees; --multi-turn if the rig really turned that far)"
             )
+
+
+def time_resolution(t: np.ndarray) -> float:
+    """The coarsest power of ten ``d`` [s] of which every time stamp is a multiple (to 1e-6 d), down to 1e-12 s."""
+    t = np.asarray(t, dtype=float)
+    for k in range(13):
+        d = 10.0**-k
+        if np.all(np.abs(t / d - np.round(t / d)) <= 1e-6):
+            return d
+    return 0.0
+
+
+def sample_period(t: np.ndarray) -> tuple[float, float]:
+    """The sample period of time stamps ``t``: the median interval rounded to their resolution; ``(ts, resolution)`` [s].
+
+    A log written with a few decimals (``t = 0.005 k``) has a median interval of
+    0.004999999999999893 s in binary floating point; rounded to the stamps' resolution
+    (:func:`time_resolution`, here 0.001 s) it is 0.005 s. Stamps with no decimal resolution
+    (resolution 0) keep the median as it is.
+    """
+    dt = np.diff(np.asarray(t, dtype=float))
+    med = float(np.median(dt))
+    res = time_resolution(t)
+    if res > 0 and med >= res:
+        med = float(f"{round(med / res) * res:.12g}")
+    return med, res
 
 
 def natural_period(model: FurutaModel) -> float:

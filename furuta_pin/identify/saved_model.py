@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,11 +43,14 @@ import numpy as np
 import pinocchio as pin
 
 from furuta_pin.errors import DataError
+from furuta_pin.files import check_output_dir
 from furuta_pin.identify.base_params import BaseParameters, standard_from_base
 from furuta_pin.identify.candidate import CandidateEffect
+from furuta_pin.identify.data import sample_period
 from furuta_pin.identify.effects import Effect, SimContext, registry
 from furuta_pin.identify.effects.base import compose_components
 from furuta_pin.identify.fit import Active
+from furuta_pin.model.declared import declared
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.plant.base import PlantComponent
 from furuta_pin.validate import require_number
@@ -256,7 +260,36 @@ def _set_inertial(link: ET.Element, dyn: np.ndarray) -> None:
     )
 
 
-def _urdf_with(model: FurutaModel, pi: np.ndarray) -> str:
+NO_VELOCITY_LIMIT = 1e6  # [rad/s] written as <limit velocity> when the rig declares none (URDF requires one)
+
+
+def rig_record(model: FurutaModel) -> dict[str, object]:
+    """What the model declares about its rig beyond the bodies (:func:`~furuta_pin.model.declared.declared`).
+
+    The torque limit (also written as the arm's ``<limit effort>``), the encoders' counts per
+    revolution and the rig's own control period; ``None`` where nothing is declared.
+    """
+    d = declared(model)
+    return {
+        "name": model.rig.name if model.rig is not None else getattr(model, "rig_name", None),
+        "torque_limit": None if math.isinf(d.torque_limit) else float(d.torque_limit),
+        "counts_per_rev": None if d.counts_per_rev is None else [int(c) for c in d.counts_per_rev],
+        "control_ts": d.ts,
+    }
+
+
+def _set_effort(root: ET.Element, joint: str, limit: float) -> None:
+    """Write the torque limit as the arm joint's ``<limit effort>`` (kept velocity, else none declared)."""
+    for j in root.findall("joint"):
+        if j.get("name") == joint:
+            el = j.find("limit")
+            if el is None:
+                el = ET.SubElement(j, "limit")
+                el.set("velocity", f"{NO_VELOCITY_LIMIT:g}")
+            el.set("effort", f"{limit:.12g}")
+
+
+def _urdf_with(model: FurutaModel, pi: np.ndarray, torque_limit: float | None = None) -> str:
     """The model's URDF text with the arm's and pendulum's inertials set from ``pi``.
 
     Pinocchio lumps the massive links fixed to a joint's link into the joint's body;
@@ -279,6 +312,8 @@ def _urdf_with(model: FurutaModel, pi: np.ndarray) -> str:
             for old in links[below].findall("inertial"):
                 links[below].remove(old)
             stack += fixed_children.get(below, [])
+    if torque_limit is not None:
+        _set_effort(root, desc.arm_joint, torque_limit)
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
@@ -313,6 +348,7 @@ class SavedModel:
         effects: the effects with their parameters.
         ts: the sample period of the log it was identified on [s].
         meta: the rest of ``effects.json``.
+        counts_per_rev: the rig's encoders (``effects.json`` field ``rig``), ``None`` if none declared.
     """
 
     folder: Path
@@ -320,6 +356,7 @@ class SavedModel:
     effects: tuple[SavedEffect, ...]
     ts: float  # [s]
     meta: dict[str, object]
+    counts_per_rev: tuple[int, int] | None = None  # [counts/rev] the rig's encoders, None if none declared
 
     def simulation_model(self) -> FurutaModel:
         """The model with any identified base tilt applied to its gravity."""
@@ -356,24 +393,22 @@ class SavedModel:
         return compose_components(chosen, sim), skipped
 
 
-def _check_target(folder: Path, inputs: list[Path]) -> None:
+def _check_target(folder: Path, inputs: list[Path], overwrite: bool, allow: str) -> None:
     for p in inputs:
         if p.resolve() == folder.resolve():
             raise DataError(f"{folder}: the model folder would overwrite the log {p}")
     if folder.exists() and not folder.is_dir():
         raise DataError(f"{folder}: exists and is a file; the saved model needs a new folder")
-    for name in (MODEL_FILE, EFFECTS_FILE):
-        target = folder / name
-        for p in inputs:
-            if target.resolve() == p.resolve():
-                raise DataError(f"{target}: saving the model would overwrite the log {p}")
-        if target.exists():
-            raise DataError(f"{target}: exists; a saved model never overwrites a file (choose a new folder)")
+    check_output_dir(
+        folder, (MODEL_FILE, EFFECTS_FILE), inputs, label="saved model", overwrite=overwrite, allow=allow
+    )
 
 
-def check_save_target(folder: str | Path, inputs: list[str | Path]) -> None:
-    """Raise DataError when saving into ``folder`` would overwrite a file or one of the inputs."""
-    _check_target(Path(folder), [Path(p) for p in inputs])
+def check_save_target(
+    folder: str | Path, inputs: list[str | Path], overwrite: bool = False, allow: str = "--overwrite"
+) -> None:
+    """Raise DataError when saving into ``folder`` would replace a file (unless ``overwrite``) or an input."""
+    _check_target(Path(folder), [Path(p) for p in inputs], overwrite, allow)
 
 
 def write_saved_model(
@@ -385,6 +420,8 @@ def write_saved_model(
     ts: float,
     source: str,
     inputs: list[str | Path] = (),  # type: ignore[assignment]  # an empty tuple as the immutable default
+    overwrite: bool = False,
+    log_t: np.ndarray | None = None,
 ) -> dict[str, Path]:
     """Write ``model.urdf`` and ``effects.json`` into ``folder`` (created); returns the two paths.
 
@@ -397,18 +434,27 @@ def write_saved_model(
         ts: the log's sample period [s].
         source: the log(s) it was identified on.
         inputs: input files that must never be overwritten.
+        overwrite: replace an existing ``model.urdf`` and ``effects.json``.
+        log_t: the log's sample times [s]; when given, the saved ``ts`` is their median
+            interval rounded to the log's time resolution (:func:`.data.sample_period`).
 
     Raises:
         DataError: the folder would overwrite a file, or the inertias cannot be made consistent.
     """
     folder = Path(folder)
-    _check_target(folder, [Path(p) for p in inputs])
+    _check_target(folder, [Path(p) for p in inputs], overwrite, "overwrite=True")
     pi_nom = model.inertial_parameters()
     pi = standard_from_base(bp, beta, pi_nom)
     pi_c, moved = project_consistent(bp, pi, pi_nom)
     folder.mkdir(parents=True, exist_ok=True)
     urdf = folder / MODEL_FILE
-    urdf.write_text(_urdf_with(model, pi_c), encoding="utf-8")
+    rig = rig_record(model)
+    urdf.write_text(_urdf_with(model, pi_c, rig["torque_limit"]), encoding="utf-8")  # type: ignore[arg-type]  # a float or None
+    if log_t is not None:
+        ts, resolution = sample_period(log_t)
+        ts_rule = f"median time difference of the log, rounded to its time resolution {resolution:g} s"
+    else:
+        ts_rule = "as given to the writer"
     items = []
     for active, coeffs, params, se in effects:
         eff = active.effect
@@ -433,6 +479,8 @@ def write_saved_model(
         "pendulum_zero": "hanging" if model.description.pendulum_offset else "upright",
         "gravity": [float(x) for x in model.pin_model.gravity.linear],
         "ts": float(ts),
+        "ts_rule": ts_rule,
+        "rig": rig,
         "base_parameters": {c: float(b) for c, b in zip(bp.combos, beta)},
         "inertia_projection": {
             "moved": moved,
@@ -521,4 +569,25 @@ def load_saved_model(folder: str | Path) -> SavedModel:
         s = {k: _number(path, f"{where}.settings.{k}", v) for k, v in settings.items()}
         effects.append(SavedEffect(effect, p, c, s))
     meta = {k: v for k, v in doc.items() if k != "effects"}
-    return SavedModel(folder, model, tuple(effects), ts, meta)
+    counts = _rig_counts(path, doc.get("rig"))
+    if counts is not None:
+        model.counts_per_rev = counts  # type: ignore[attr-defined]  # read by model.declared
+    return SavedModel(folder, model, tuple(effects), ts, meta, counts)
+
+
+def _rig_counts(path: Path, rig: object) -> tuple[int, int] | None:
+    """The encoders of the ``rig`` section (absent in files written before it existed: none declared)."""
+    if rig is None:
+        return None
+    if not isinstance(rig, dict):
+        raise DataError(
+            f"{path}: field 'rig' must be an object with torque_limit, counts_per_rev, control_ts"
+        )
+    counts = rig.get("counts_per_rev")
+    if counts is None:
+        return None
+    if not (
+        isinstance(counts, list) and len(counts) == 2 and all(isinstance(c, int) and c > 0 for c in counts)
+    ):
+        raise DataError(f"{path}: field 'rig.counts_per_rev' must be two whole numbers > 0 (arm, pendulum)")
+    return int(counts[0]), int(counts[1])

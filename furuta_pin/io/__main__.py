@@ -12,7 +12,16 @@ import logging
 import sys
 
 from furuta_pin.budget import MAX_ROWS
-from furuta_pin.cli import Parser, UsageError, add_max_bytes, exit_status, given_flags, guard_paths, number
+from furuta_pin.cli import (
+    Parser,
+    UsageError,
+    add_max_bytes,
+    add_overwrite,
+    exit_status,
+    given_flags,
+    guard_paths,
+    number,
+)
 from furuta_pin.errors import FurutaError
 
 __all__ = ["main"]
@@ -66,6 +75,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--command-column", default="/effort_control/data.0", help="PlotJuggler command column")
     c.add_argument("-q", "--quiet", action="store_true", help="print only the output path")
     add_max_bytes(c)
+    add_overwrite(c)
     c.add_argument(
         "--max-rows",
         type=int,
@@ -106,7 +116,9 @@ def _check(args: argparse.Namespace, argv: list[str]) -> None:
             raise UsageError(f"{flag} conflicts with --format {args.format}: only {fmt} reads it")
     if args.max_rows <= 0:
         raise UsageError(f"--max-rows must be a whole number > 0, got {args.max_rows}")
-    guard_paths(inputs=[args.src], outputs={"--out": args.out}, max_bytes=args.max_bytes)
+    guard_paths(
+        inputs=[args.src], outputs={"--out": args.out}, max_bytes=args.max_bytes, overwrite=args.overwrite
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -5,7 +5,7 @@ facts in one place. A model built from a :class:`~furuta_pin.description.rig.Rig
 rig's fields; a model loaded from a URDF declares what the loader found in the file
 (``model.torque_limit`` from ``<limit effort>``, ``model.joint_damping`` and
 ``model.joint_friction`` from ``<dynamics>``, ``model.conventions`` the loader's sign and
-offset decisions). Where the model carries such an attribute it wins over the rig's field (but a rig's damping
+offset decisions; ``model.counts_per_rev`` the encoders of a saved identified model). Where the model carries such an attribute it wins over the rig's field (but a rig's damping
 is the rig's ``(arm_damping, pend_damping)``: the arm's viscous damping has no other home);
 where neither says anything the value is "none declared" (``math.inf`` for a limit, zeros for
 damping, ``None`` for a sample period, encoders or a motor), never a guess.
@@ -103,7 +103,7 @@ def declared(model: FurutaModel) -> Declared:
         joint_friction=(float(friction[0]), float(friction[1])),
         arm_friction=rig.arm_friction if rig is not None else None,
         ts=float(rig.ts) if rig is not None else None,
-        counts_per_rev=rig.counts_per_rev if rig is not None else None,
+        counts_per_rev=getattr(model, "counts_per_rev", rig.counts_per_rev if rig is not None else None),
         motor=motor,
         conventions=_conventions(model),
     )

@@ -29,6 +29,7 @@ from furuta_pin.cli import (
     Parser,
     UsageError,
     add_max_bytes,
+    add_overwrite,
     given_flags,
     guard_paths,
     refuse_conflicts,
@@ -124,6 +125,7 @@ def _parser() -> argparse.ArgumentParser:
         help=f"most integration steps (samples x substeps) of the run (default {MAX_STEPS})",
     )
     add_max_bytes(p)
+    add_overwrite(p)
     add_viz_arguments(p)
     return p
 
@@ -152,6 +154,7 @@ def _check_run(args: argparse.Namespace, argv: list[str]) -> None:
         outputs={"--html": args.html},
         output_dirs={"--out": (args.out, ("sim.csv", "sim.png"))},
         max_bytes=args.max_bytes,
+        overwrite=args.overwrite,
     )
 
 
@@ -238,7 +241,12 @@ def _number(value: object, unit: str, fmt: str = ".4g") -> str:
 def _summary_text(summary: dict[str, Any]) -> str:
     fs = ", ".join(f"{v:+.4f}" for v in summary["final_state"])
     tc = summary["t_catch"]
-    source = {"given": "given by --ts", "rig": "the rig's", "derived": "derived from the dynamics"}
+    source = {
+        "given": "given by --ts",
+        "rig": "the rig's",
+        "derived": "derived from the dynamics",
+        "saved model": "the saved model's: its log's period",
+    }
     sensors = (
         "encoders {}/{} counts/rev, rates by {}".format(*summary["counts_per_rev"], summary["velocity"])
         if summary.get("counts_per_rev")
@@ -305,9 +313,14 @@ def write_outputs(result: RunResult, out: Path) -> dict[str, str]:
     return result.files
 
 
-def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[object, ...]:
-    """Point the scenario at a saved model's URDF and period; its effects as plant components."""
+def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[tuple[object, ...], object]:
+    """Point the scenario at a saved model's URDF and period; its effects as plant components.
+
+    Returns the components and the model to run: the URDF's (whose ``<limit effort>`` is the
+    rig's torque limit) carrying the rig's encoders from ``effects.json``.
+    """
     from furuta_pin.identify.saved_model import MODEL_FILE, load_saved_model
+    from furuta_pin.model.dynamics import load_model
 
     if args.rig is not None:
         raise UsageError("--model DIR replaces --rig; give one of them")
@@ -318,7 +331,10 @@ def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[o
     comps, skipped = saved.components(saved.simulation_model(), float(fields["ts"]))  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
     if skipped:
         logger.warning("the closed loop leaves out %s", ", ".join(skipped))
-    return tuple(comps)
+    model = load_model(str(fields["rig"]))
+    if saved.counts_per_rev is not None:
+        model.counts_per_rev = saved.counts_per_rev  # type: ignore[attr-defined]  # read by model.declared
+    return tuple(comps), model
 
 
 def _check_start(scenario: object, controller: object) -> None:
@@ -380,8 +396,9 @@ def main(argv: list[str] | None = None) -> int:
             "engine": args.engine,
         }
         extra: tuple[object, ...] = ()
+        run_model = None
         if args.model is not None:
-            extra = _saved_model(args, fields)
+            extra, run_model = _saved_model(args, fields)
         if args.rig is not None:
             fields["rig"] = args.rig
         if args.controller is not None:
@@ -408,7 +425,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     try:
-        result = run_scenario(scenario, extra=extra)  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
+        result = run_scenario(scenario, model=run_model, extra=extra)  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_RUN
@@ -421,6 +438,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --out {str(out)!r}: cannot write the outputs ({exc})", file=sys.stderr)
         return EXIT_USAGE
     summary = result.summary()
+    if args.model is not None and args.ts is None:
+        summary["ts_source"] = "saved model"
     print(json.dumps(summary) if args.json else _summary_text(summary))
     # Views come after the summary; with --json their messages go to stderr so that
     # stdout stays one JSON object.
