@@ -242,6 +242,8 @@ def check_output_dir(
                 raise PathError(f"{label} {d} would overwrite the input file {src} with {name}")
         if target.is_dir():
             raise PathError(f"{label} {d}: {target} is a directory; expected room for the file {name}")
+        if target.exists() and not target.is_file():
+            raise PathError(f"{label} {d}: {target} exists and is not a regular file; expected room for {name}")
         if target.exists() and not overwrite:
             raise PathError(f"{label} {d}: {target} exists; expected a new file ({allow} replaces it)")
     return d
