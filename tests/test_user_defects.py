@@ -141,3 +141,126 @@ def test_textbook_swingup_refused_before_the_run_on_acosta(capsys: pytest.Captur
     assert "np.float64" not in err[0]
     den = float(err[0].split("det M = ")[1].split()[0])
     assert den < 0
+
+
+@pytest.mark.parametrize(("ts", "digits"), [(0.005, 3), (0.002, 3), (0.0005, 4), (0.008, 3), (1e-3, 3)])
+def test_sample_period_rounds_the_median_to_the_stamps_resolution(
+    tmp_path: Path, ts: float, digits: int
+) -> None:
+    """Stamps k*ts written with 9 digits and read back give exactly ts and the resolution 10^-digits."""
+    from furuta_pin.identify.data import sample_period
+
+    t = ts * np.arange(3001)
+    back = np.array([float(f"{v:.9g}") for v in t])
+    got, res = sample_period(back)
+    assert got == ts
+    assert res == pytest.approx(10.0**-digits, rel=1e-12)
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A model saved by identify --rig hernandez_guzman --save-model from a 6 s synthetic log."""
+    from furuta_pin.identify.__main__ import main
+    from furuta_pin.identify.data import write_log
+    from furuta_pin.identify.synthetic import SyntheticSpec, generate
+
+    folder = tmp_path_factory.mktemp("saved")
+    log = folder / "log.csv"
+    write_log(generate(SyntheticSpec(rig="hernandez_guzman", duration=6.0, seed=2)), log)
+    assert main([str(log), "--rig", "hernandez_guzman", "--no-sim", "--save-model", str(folder / "m1")]) == 0
+    return folder / "m1"
+
+
+def test_saved_model_carries_the_rig(saved: Path) -> None:
+    """A model saved from --rig hernandez_guzman holds the preset's rig and an exact period.
+
+    The preset's torque limit (also as <limit effort>), encoders and control period, and the
+    log's period as exactly 0.005 s with its rule stated.
+    """
+    import json
+
+    from furuta_pin.identify.saved_model import load_saved_model
+    from furuta_pin.model.declared import declared
+    from furuta_pin.model.dynamics import load_model
+
+    folder = saved
+    rig = get_rig("hernandez_guzman")
+    doc = json.loads((folder / "effects.json").read_text())
+    assert doc["ts"] == 0.005 and "time resolution 0.001 s" in doc["ts_rule"]
+    assert doc["rig"] == {
+        "name": "hernandez_guzman",
+        "torque_limit": rig.torque_limit,
+        "counts_per_rev": list(rig.counts_per_rev),
+        "control_ts": rig.ts,
+    }
+    assert load_model(str(folder / "model.urdf")).torque_limit == rig.torque_limit  # type: ignore[attr-defined]
+    facts = declared(load_saved_model(folder).model)
+    assert facts.torque_limit == rig.torque_limit and facts.counts_per_rev == rig.counts_per_rev
+
+
+def test_sim_on_a_saved_model_uses_its_rig(
+    saved: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """sim --model runs at the saved 0.005 s ('saved model'), under the rig's limit, with its encoders.
+
+    A 0.2 s run reports 0.2 s to 1e-12 (40 periods of exactly 0.005 s).
+    """
+    import json
+
+    from furuta_pin.sim.__main__ import main
+
+    folder = saved
+    rig = get_rig("hernandez_guzman")
+    capsys.readouterr()
+    argv = ["--model", str(folder), "--json", "--duration", "0.2", "--out", str(tmp_path / "o")]
+    assert main(argv) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["ts"] == 0.005 and s["ts_source"] == "saved model"
+    assert s["torque_limit"] == rig.torque_limit
+    assert s["sensors"] == "encoders" and s["counts_per_rev"] == list(rig.counts_per_rev)
+    assert abs(s["duration"] - 0.2) < 1e-12
+
+
+def test_every_writer_refuses_an_existing_output_unless_overwrite(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A second run onto an existing output exits 2 unless --overwrite; an input is never an output.
+
+    friction simulate, identify synth and identify --report: the refusal is one line naming the
+    file and --overwrite and leaves it byte-identical; --overwrite replaces it; an output equal
+    to an input stays refused even with --overwrite.
+    """
+    from furuta_pin.friction.__main__ import main as friction
+    from furuta_pin.identify.__main__ import main as identify
+
+    sq, log, rep = tmp_path / "sq.csv", tmp_path / "log.csv", tmp_path / "r.json"
+    runs = [
+        (friction, ["simulate", "square", "--out", str(sq), "--duration", "1"], sq),
+        (identify, ["synth", "--duration", "6", "--out", str(log)], log),
+        (identify, [str(log), "--no-sim", "--report", str(rep)], rep),
+    ]
+    for main, argv, out in runs:
+        assert main(argv) == 0
+        before = out.read_bytes()
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and str(out) in err[0] and "exists" in err[0] and "--overwrite" in err[0]
+        assert out.read_bytes() == before
+        out.write_bytes(b"stale\n")
+        assert main([*argv, "--overwrite"]) == 0
+        assert out.read_bytes() != b"stale\n"
+    capsys.readouterr()
+    assert identify([str(log), "--no-sim", "--report", str(log), "--overwrite"]) == 2
+    assert "is the input file" in capsys.readouterr().err
+
+
+def test_library_output_check_names_its_argument(tmp_path: Path) -> None:
+    """check_output_file refuses an existing file naming overwrite=True, and accepts it with overwrite."""
+    from furuta_pin.files import PathError, check_output_file
+
+    p = tmp_path / "x.csv"
+    p.write_text("1\n")
+    with pytest.raises(PathError, match=r"exists; expected a new file \(overwrite=True replaces it\)"):
+        check_output_file(p)
+    assert check_output_file(p, overwrite=True) == p
