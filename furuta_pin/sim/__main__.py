@@ -149,13 +149,18 @@ def _check_run(args: argparse.Namespace, argv: list[str]) -> None:
 
     rig = args.rig
     rig_file = rig if rig is not None and rig not in PRESETS and os.path.lexists(rig) else None
+    # the default scratch folder ./furuta_out/, named by no one, holds the latest run and is replaced;
+    # a folder the user names follows the rule of every output (never replaced without --overwrite)
+    named = "--out" in given_flags(argv)
     guard_paths(
         inputs=[rig_file],
         outputs={"--html": args.html},
         output_dirs={"--out": (args.out, ("sim.csv", "sim.png"))},
         max_bytes=args.max_bytes,
-        overwrite=args.overwrite,
+        overwrite=args.overwrite or not named,
     )
+    if args.html is not None and not args.overwrite:
+        guard_paths(outputs={"--html": args.html})
 
 
 def _timing(args: argparse.Namespace) -> SimConfig | None:
