@@ -102,7 +102,10 @@ def _options(args: argparse.Namespace) -> None:
         raise DataError("--validate fits nothing: it takes neither --save-model nor --candidate")
     if args.save_model:
         check_save_target(
-            args.save_model, [*args.log, *([args.report] if args.report else [])], overwrite=args.overwrite
+            args.save_model,
+            [*args.log, *([args.report] if args.report else [])],
+            overwrite=args.overwrite,
+            allow="--overwrite",
         )
 
 

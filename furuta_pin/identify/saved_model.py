@@ -405,7 +405,7 @@ def _check_target(folder: Path, inputs: list[Path], overwrite: bool, allow: str)
 
 
 def check_save_target(
-    folder: str | Path, inputs: list[str | Path], overwrite: bool = False, allow: str = "--overwrite"
+    folder: str | Path, inputs: list[str | Path], overwrite: bool = False, allow: str = "overwrite=True"
 ) -> None:
     """Raise DataError when saving into ``folder`` would replace a file (unless ``overwrite``) or an input."""
     _check_target(Path(folder), [Path(p) for p in inputs], overwrite, allow)
