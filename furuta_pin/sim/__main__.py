@@ -342,7 +342,7 @@ def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[t
     return tuple(comps), model
 
 
-def _check_start(scenario: object, controller: object) -> None:
+def _check_start(scenario: Any, controller: Any) -> None:
     """Refuse, before the run, a controller whose law is undefined at the start state.
 
     The controller of :func:`~furuta_pin.sim.scenario.build` is a throw-away copy (the run
@@ -352,13 +352,13 @@ def _check_start(scenario: object, controller: object) -> None:
 
     from furuta_pin.errors import ControllerError
 
-    x0 = np.array(scenario.x0, dtype=float)  # type: ignore[attr-defined]  # a Scenario
+    x0 = np.array(scenario.x0, dtype=float)
     try:
-        controller(0.0, x0)  # type: ignore[operator]  # a Controller
+        controller(0.0, x0)
     except ControllerError as exc:
         state = ", ".join(f"{v:.4g}" for v in x0)
         raise UsageError(
-            f"rig {scenario.rig!r}: controller {scenario.controller!r} cannot run from the start state "  # type: ignore[attr-defined]  # a Scenario
+            f"rig {scenario.rig!r}: controller {scenario.controller!r} cannot run from the start state "
             f"x0 = [{state}]: {exc}"
         ) from None
 
