@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from furuta_pin.budget import MAX_STEPS, require_within
-from furuta_pin.cli import Parser, UsageError, exit_status, guard_paths
+from furuta_pin.cli import Parser, UsageError, add_overwrite, exit_status, guard_paths
 from furuta_pin.errors import DataError, FurutaError
 from furuta_pin.files import DEFAULT_MAX_BYTES
 from furuta_pin.friction import experiments as ex
@@ -82,9 +82,12 @@ def _identify(args: argparse.Namespace) -> int:
     log = read_log(Path(args.log), max_bytes=args.max_bytes, lift="--max-bytes")
     x, u, t = log["theta_arm"], log["tau"], log["t"]
     if args.step == 1:
-        r = idf.coulomb_viscous_fit(
-            x, u, t, direction=args.direction, v_min=args.v_min, tau_filter=args.tau_filter
-        )
+        try:
+            r = idf.coulomb_viscous_fit(
+                x, u, t, direction=args.direction, v_min=args.v_min, tau_filter=args.tau_filter
+            )
+        except DataError as exc:  # the fit's own refusal: name the file it came from
+            raise DataError(f"{args.log}: {exc}") from None
         print(f"J_a = {r.inertia:.6g} kg m^2\nsigma2 = {r.sigma2:.6g} N m s/rad\ntau_c = {r.tau_c:.6g} N m")
     elif args.step == 2:
         tp, tn = idf.breakaway_torque(u, t, args.t_start)
@@ -193,6 +196,7 @@ def _parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="write a simulated arm-only experiment log")
     s.add_argument("experiment", choices=("square", "limit_cycle", "sine", "plateaus", "ramp", "step"))
     s.add_argument("--out", required=True)
+    add_overwrite(s)
     s.add_argument("--duration", type=float, default=4.0)
     s.add_argument("--ppr", type=int, default=1024)
     s.add_argument("--inertia", type=float, default=None, help=f"J_a [kg m^2] (default {DEFAULT_INERTIA:g})")
@@ -243,7 +247,7 @@ def _check(args: argparse.Namespace, argv: list[str]) -> None:
             require_number("--inertia", args.inertia, error=UsageError)
         if args.max_steps <= 0:
             raise UsageError(f"--max-steps must be a whole number > 0, got {args.max_steps}")
-        guard_paths(outputs={"--out": args.out})
+        guard_paths(outputs={"--out": args.out}, overwrite=args.overwrite)
     if getattr(args, "ppr", 1) < 0:
         raise UsageError(f"--ppr must be a whole number of counts >= 0, got {args.ppr}")
 

@@ -29,6 +29,7 @@ from furuta_pin.cli import (
     Parser,
     UsageError,
     add_max_bytes,
+    add_overwrite,
     given_flags,
     gravity_vector,
     guard_paths,
@@ -130,6 +131,7 @@ def _parser() -> argparse.ArgumentParser:
         help=f"most integration steps (samples x substeps) of the run (default {MAX_STEPS})",
     )
     add_max_bytes(p)
+    add_overwrite(p)
     add_viz_arguments(p)
     return p
 
@@ -153,12 +155,18 @@ def _check_run(args: argparse.Namespace, argv: list[str]) -> None:
 
     rig = args.rig
     rig_file = rig if rig is not None and rig not in PRESETS and os.path.lexists(rig) else None
+    # the default scratch folder ./furuta_out/, named by no one, holds the latest run and is replaced;
+    # a folder the user names follows the rule of every output (never replaced without --overwrite)
+    named = "--out" in given_flags(argv)
     guard_paths(
         inputs=[rig_file],
         outputs={"--html": args.html},
         output_dirs={"--out": (args.out, ("sim.csv", "sim.png"))},
         max_bytes=args.max_bytes,
+        overwrite=args.overwrite or not named,
     )
+    if args.html is not None and not args.overwrite:
+        guard_paths(outputs={"--html": args.html})
 
 
 def _timing(args: argparse.Namespace) -> SimConfig | None:
@@ -244,7 +252,12 @@ def _number(value: object, unit: str, fmt: str = ".4g") -> str:
 def _summary_text(summary: dict[str, Any]) -> str:
     fs = ", ".join(f"{v:+.4f}" for v in summary["final_state"])
     tc = summary["t_catch"]
-    source = {"given": "given by --ts", "rig": "the rig's", "derived": "derived from the dynamics"}
+    source = {
+        "given": "given by --ts",
+        "rig": "the rig's",
+        "derived": "derived from the dynamics",
+        "saved model": "the saved model's: its log's period",
+    }
     sensors = (
         "encoders {}/{} counts/rev, rates by {}".format(*summary["counts_per_rev"], summary["velocity"])
         if summary.get("counts_per_rev")
@@ -311,9 +324,14 @@ def write_outputs(result: RunResult, out: Path) -> dict[str, str]:
     return result.files
 
 
-def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[object, ...]:
-    """Point the scenario at a saved model's URDF and period; its effects as plant components."""
+def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[tuple[object, ...], object]:
+    """Point the scenario at a saved model's URDF and period; its effects as plant components.
+
+    Returns the components and the model to run: the URDF's (whose ``<limit effort>`` is the
+    rig's torque limit) carrying the rig's encoders from ``effects.json``.
+    """
     from furuta_pin.identify.saved_model import MODEL_FILE, load_saved_model
+    from furuta_pin.model.dynamics import load_model
 
     if args.rig is not None:
         raise UsageError("--model DIR replaces --rig; give one of them")
@@ -324,7 +342,31 @@ def _saved_model(args: argparse.Namespace, fields: dict[str, object]) -> tuple[o
     comps, skipped = saved.components(saved.simulation_model(), float(fields["ts"]))  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
     if skipped:
         logger.warning("the closed loop leaves out %s", ", ".join(skipped))
-    return tuple(comps)
+    model = load_model(str(fields["rig"]))
+    if saved.counts_per_rev is not None:
+        model.counts_per_rev = saved.counts_per_rev  # type: ignore[attr-defined]  # read by model.declared
+    return tuple(comps), model
+
+
+def _check_start(scenario: Any, controller: Any) -> None:
+    """Refuse, before the run, a controller whose law is undefined at the start state.
+
+    The controller of :func:`~furuta_pin.sim.scenario.build` is a throw-away copy (the run
+    builds its own), so evaluating it once at ``x0`` changes nothing the run sees.
+    """
+    import numpy as np
+
+    from furuta_pin.errors import ControllerError
+
+    x0 = np.array(scenario.x0, dtype=float)
+    try:
+        controller(0.0, x0)
+    except ControllerError as exc:
+        state = ", ".join(f"{v:.4g}" for v in x0)
+        raise UsageError(
+            f"rig {scenario.rig!r}: controller {scenario.controller!r} cannot run from the start state "
+            f"x0 = [{state}]: {exc}"
+        ) from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -365,8 +407,9 @@ def main(argv: list[str] | None = None) -> int:
             "engine": args.engine,
         }
         extra: tuple[object, ...] = ()
+        run_model = None
         if args.model is not None:
-            extra = _saved_model(args, fields)
+            extra, run_model = _saved_model(args, fields)
         if args.rig is not None:
             fields["rig"] = args.rig
         if args.gravity is not None:
@@ -385,7 +428,8 @@ def main(argv: list[str] | None = None) -> int:
         scenario = Scenario(**fields)  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
         _check_budget(args, _timing(args))  # before build(): a design at ts = 1e9 s would not converge
         check_frames(args, scenario.duration)
-        config = build(scenario)[2]  # validate names and settings before any work
+        _, probe, config, _ = build(scenario)  # validate names and settings before any work
+        _check_start(scenario, probe)
         _check_budget(args, config)
         out = Path(args.out)
         _check_out(out)
@@ -396,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     try:
-        result = run_scenario(scenario, extra=extra)  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
+        result = run_scenario(scenario, model=run_model, extra=extra)  # type: ignore[arg-type]  # fields is the parsed Scenario keywords, checked by Scenario
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_RUN
@@ -409,6 +453,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --out {str(out)!r}: cannot write the outputs ({exc})", file=sys.stderr)
         return EXIT_USAGE
     summary = result.summary()
+    if args.model is not None and args.ts is None:
+        summary["ts_source"] = "saved model"
     print(json.dumps(summary) if args.json else _summary_text(summary))
     # Views come after the summary; with --json their messages go to stderr so that
     # stdout stays one JSON object.
