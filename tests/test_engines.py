@@ -200,10 +200,11 @@ def test_sim_cli_engine_option_and_summary_key(tmp_path, capsys):
 
 
 #: Each preset's default run (its encoders, saturation, friction, drive) and how long the two engines
-#: are compared: acosta's default loop (1 ms encoders, backward differences and the LuGre observer's
-#: compensation) amplifies the engines' rounding difference (1e-14 at 0.07 s, 1e-10 at 1.12 s, 0.1 at 1.5 s
-#: measured), so its window is 1.0 s; with exact angles or without the observer it stays below 1e-13.
-PRESET_WINDOWS = {"hernandez_guzman": 1.5, "acosta": 1.0, "kasahara": 1.5, "qube_servo2": 1.5}
+#: are compared. On acosta (stiff LuGre bristles on a 1 ms loop) the plant itself amplifies the engines'
+#: rounding difference while both apply the very same torques and read the very same counts (measured with
+#: the swing-up that regulates the arm-frame energy: 4e-15 at 0.1 s, 5.4e-12 at 0.9 s, 7.7e-10 at 1.0 s as
+#: the arm sticks; a 1e-14 change of the start moves the same run by 9e-10 at 0.1 s), so its window is 0.9 s.
+PRESET_WINDOWS = {"hernandez_guzman": 1.5, "acosta": 0.9, "kasahara": 1.5, "qube_servo2": 1.5}
 
 
 @pytest.mark.parametrize("rig", sorted(PRESET_WINDOWS))
