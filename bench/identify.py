@@ -233,6 +233,223 @@ def friction_seeds(seeds: list[int]) -> dict[str, Any]:
     return out
 
 
+OUTSIDE = ("ripple", "quadratic_drag")  # the cases outside the library
+DRAG = 2e-3  # [N m s^2/rad^2] the quadratic drag of the arm, -c |v| v (outside the library)
+
+
+class _QuadraticDrag:
+    """The arm's quadratic (aerodynamic) drag ``-c |v| v`` as a plant component (outside the library)."""
+
+    def __new__(cls, c: float):  # type: ignore[no-untyped-def]
+        import numpy as np
+
+        from furuta_pin.plant.base import PlantComponent
+
+        class QuadraticDrag(PlantComponent):
+            name = "quadratic_drag"
+
+            def forces(self, x, z, u):  # type: ignore[no-untyped-def]
+                return np.array([-c * abs(x[2]) * x[2], 0.0])
+
+        return QuadraticDrag()
+
+
+def _generate(name: str, seed: int, duration: float = 12.0) -> Any:
+    """The synthetic log of a case of the tests, or of an outside case, with an excitation seed."""
+    from furuta_pin.identify import synthetic
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
+    from furuta_pin.identify.synthetic import SyntheticSpec, generate
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    effects = {} if name in OUTSIDE else cases.CASES[name]
+    ripple = cases.RIPPLE if name == "ripple" else None
+    spec = SyntheticSpec(duration=duration, effects=effects, param_errors=ERRORS, ripple=ripple, seed=seed)
+    if name != "quadratic_drag":
+        return generate(spec)
+    # the generator composes its own plant: add the drag to it for this one call
+    plant = synthetic.Plant
+    synthetic.Plant = lambda model, comps: plant(model, [*comps, _QuadraticDrag(DRAG)])  # type: ignore[misc]
+    try:
+        return generate(spec)
+    finally:
+        synthetic.Plant = plant  # type: ignore[misc]
+
+
+def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
+    """Every case of the tests plus the outside ones, per excitation seed: found, errors, floor ratios.
+
+    Per seed: the floor ``F`` (the clean log's held-out ``R_after``) relative to the RMS
+    command; per case the effects found against the planted ones, ``R_after / F``, the
+    explained fraction ``(R_before - R_after) / (R_before - F)`` and the structure flag.
+    """
+    from furuta_pin import get_rig, load_model
+    from furuta_pin.identify.pipeline import IdentifyConfig, identify
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    rig = get_rig("hernandez_guzman")
+    model = load_model(rig)
+    out: dict[str, Any] = {}
+    for seed in seeds:
+        rows: dict[str, Any] = {}
+        for name in [*cases.CASES, *OUTSIDE]:
+            log = _generate(name, seed)
+            ident = identify(log, model, rig, IdentifyConfig(simulate=simulate))
+            found = {a.effect.name: p for a, p in zip(ident.final.active, ident.final.params)}
+            se = {a.effect.name: e for a, e in zip(ident.final.active, ident.final.params_se)}
+            rows[name] = {
+                "found": found,
+                "se": se,
+                "expected": sorted(cases.EXPECTED.get(name, set())),
+                "R_before": ident.nominal.combined_holdout(),
+                "R_after": ident.final.combined_holdout(),
+                "sim_after": [ident.sim_after.arm, ident.sim_after.pend] if simulate else None,
+                "unexplained": bool(ident.structure_after.unexplained),
+                "tau_rms": float(math.sqrt(float((log.tau**2).mean()))),
+            }
+        floor = rows["clean"]["R_after"]
+        for r in rows.values():
+            r["ratio"] = r["R_after"] / floor
+            gap = r["R_before"] - floor
+            r["explained_fraction"] = (r["R_before"] - r["R_after"]) / gap if gap > 0 else None
+            r["found_ok"] = sorted(r["found"]) == r["expected"]
+        out[str(seed)] = {"floor": floor, "floor_relative": floor / rows["clean"]["tau_rms"], "cases": rows}
+    return out
+
+
+def _print_seed_table(result: dict[str, Any]) -> None:
+    for seed, res in result.items():
+        rows = []
+        for name, r in res["cases"].items():
+            ok = "ok" if r["found_ok"] else "WRONG"
+            frac = r["explained_fraction"]
+            rows.append(
+                [
+                    name,
+                    _fmt_params(r["found"]),
+                    ok,
+                    r["R_before"],
+                    r["R_after"],
+                    r["ratio"],
+                    "-" if frac is None else f"{frac:.3f}",
+                    "FLAGGED" if r["unexplained"] else "white",
+                ]
+            )
+        print(
+            f"seed {seed}: floor F = {res['floor']:.3g} N m = {100 * res['floor_relative']:.3g} % of RMS torque"
+        )
+        print(
+            table(
+                ["case", "found", "effects", "R_before", "R_after", "R_after/F", "explained", "residual"],
+                rows,
+            )
+        )
+    print("summary per seed (targets: floor <= 0.1 %, in-library R_after/F <= 2, explained >= 0.95):")
+    rows = []
+    for seed, res in result.items():
+        inside = {k: v for k, v in res["cases"].items() if k not in OUTSIDE}
+        worst = max(inside.items(), key=lambda kv: kv[1]["ratio"])
+        fracs = [
+            (v["explained_fraction"], k) for k, v in inside.items() if v["explained_fraction"] is not None
+        ]
+        low = min(fracs)
+        rows.append(
+            [
+                seed,
+                f"{100 * res['floor_relative']:.3g} %",
+                f"{worst[1]['ratio']:.3g} ({worst[0]})",
+                f"{low[0]:.3f} ({low[1]})",
+                sum(not v["found_ok"] for v in inside.values()),
+                ", ".join(k for k in OUTSIDE if res["cases"][k]["unexplained"]) or "-",
+            ]
+        )
+    print(
+        table(
+            ["seed", "floor/tau_rms", "worst R_after/F", "lowest explained", "wrong sets", "outside flagged"],
+            rows,
+        )
+    )
+
+
+def steps_table(seeds: list[int]) -> dict[str, Any]:
+    """The step-by-step measurement: the reference method and the tool's regression, one change at a time.
+
+    Per seed, the held-out ``R_after`` [N m] of the clean log (the floor) and of the
+    Coulomb and LuGre logs, each fitted with its true effect given (no selection), for:
+    the reference method (``bench/idref.py``) with 0.6 s and 1.5 s edges and without the
+    half-sample shift; the tool as it was (2nd order at 3 Hz filtering the interval
+    series, 0.5 s edges), then with the reference's 4th order at 2.5 Hz, then filtering
+    the running sum, then 0.3 s edges (the tool now).
+    """
+    from furuta_pin import get_rig, load_model
+    from furuta_pin.identify.pipeline import IdentifyConfig, identify
+    from furuta_pin.identify.regression import RegressionConfig
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+    from idref import RefConfig, reference_fit
+
+    rig = get_rig("hernandez_guzman")
+    model = load_model(rig)
+    tool = {
+        "tool before: 3 Hz 2nd order, series, 0.5 s": RegressionConfig(
+            cutoff=3.0, filter_order=2, integrated=False, edge=0.5
+        ),
+        "+ 2.5 Hz 4th order (0.6 s)": RegressionConfig(integrated=False, edge=0.6),
+        "+ filter the running sum": RegressionConfig(edge=0.6),
+        "+ 0.3 s edges (tool now)": RegressionConfig(),
+    }
+    ref = {
+        "reference, 0.6 s edges": RefConfig(),
+        "reference, 1.5 s edges": RefConfig(edge=1.5),
+        "reference, no half-sample shift, 1.5 s": RefConfig(edge=1.5, half_sample=False),
+    }
+    out: dict[str, Any] = {}
+    for seed in seeds:
+        row: dict[str, Any] = {}
+        for name in ("clean", "coulomb_arm", "lugre_arm"):
+            log = _generate(name, seed)
+            effects = cases.CASES[name]
+            for label, rc in ref.items():
+                row.setdefault(label, {})[name] = reference_fit(log, model, effects, rc).r_after
+            for label, cfg in tool.items():
+                ident = identify(
+                    log, model, rig, IdentifyConfig(regression=cfg, effects=tuple(effects), simulate=False)
+                )
+                row.setdefault(label, {})[name] = ident.final.combined_holdout()
+        out[str(seed)] = row
+    return out
+
+
+def coverage(n: int, duration: float) -> dict[str, Any]:
+    """Calibration of the standard errors: ``z = (estimate - true) / se`` over ``n`` seeded logs.
+
+    The cheap case of ``tests/test_identify_uncertainty.py`` (viscous arm and pendulum
+    friction given, 6 s logs by default), seeds 1000 on (disjoint from the test's).
+    """
+    import numpy as np
+    from scipy import stats
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_uncertainty as unc
+
+    z = unc._z_scores(n, seed0=1000, duration=duration)
+    inside = np.abs(z) < stats.norm.ppf(0.975)
+    return {
+        "logs": n,
+        "intervals": int(z.size),
+        "coverage": float(inside.mean()),
+        "coverage_arm": float(inside[0::2].mean()),
+        "coverage_pend": float(inside[1::2].mean()),
+        "z_mean": float(z.mean()),
+        "z_std": float(z.std()),
+    }
+
+
 def _print_naive(naive: dict[str, dict[str, float]]) -> None:
     print("smoothed + twice differentiated + RNEA of the true rig, R / tau_rms [%]:")
     rows = [
@@ -273,6 +490,13 @@ def main(argv: list[str] | None = None) -> int:
         "--seeds", default=None, help="the friction cases with these excitation seeds, e.g. 0,1,2,3"
     )
     parser.add_argument("--json", type=Path, default=None, help="output JSON path")
+    parser.add_argument("--no-sim", action="store_true", help="with --table --seeds: skip the simulations")
+    parser.add_argument(
+        "--steps", default=None, help="the step-by-step measurement against the reference, for these seeds"
+    )
+    parser.add_argument(
+        "--coverage", type=int, default=None, help="calibrate the standard errors on this many seeded logs"
+    )
     args = parser.parse_args(argv)
     try:
         durations = [float(v) for v in args.durations.split(",")]
@@ -286,12 +510,41 @@ def main(argv: list[str] | None = None) -> int:
     if args.repeat < 1:
         print(f"error: --repeat must be >= 1, got {args.repeat}", file=sys.stderr)
         return 2
-    if args.seeds is not None:
-        try:
-            seeds = [int(v) for v in args.seeds.split(",")]
-        except ValueError:
-            print(f"error: --seeds must be comma-separated integers, got {args.seeds!r}", file=sys.stderr)
+    seeds: list[int] = []
+    for flag, text in (("--seeds", args.seeds), ("--steps", args.steps)):
+        if text is not None:
+            try:
+                seeds = [int(v) for v in text.split(",")]
+            except ValueError:
+                print(f"error: {flag} must be comma-separated integers, got {text!r}", file=sys.stderr)
+                return 2
+    if args.coverage is not None:
+        if args.coverage < 2:
+            print(f"error: --coverage must be >= 2 logs, got {args.coverage}", file=sys.stderr)
             return 2
+        cov = coverage(args.coverage, 6.0)
+        print(table(list(cov), [list(cov.values())]))
+        path = write_json(args.json or RESULTS / "identify_coverage.json", cov)
+        print(f"wrote {path}")
+        return 0
+    if args.steps is not None:
+        steps = steps_table(seeds)
+        rows = [
+            [seed, label, *(v[c] for c in ("clean", "coulomb_arm", "lugre_arm"))]
+            for seed, row in steps.items()
+            for label, v in row.items()
+        ]
+        print(table(["seed", "method", "floor (clean)", "coulomb_arm", "lugre_arm"], rows))
+        path = write_json(args.json or RESULTS / "identify_steps.json", steps)
+        print(f"wrote {path}")
+        return 0
+    if args.seeds is not None and args.table:
+        result = seed_table(seeds, simulate=not args.no_sim)
+        _print_seed_table(result)
+        path = write_json(args.json or RESULTS / "identify_seed_table.json", result)
+        print(f"wrote {path}")
+        return 0
+    if args.seeds is not None:
         result = friction_seeds(seeds)
         rows = [
             [seed, name, _fmt_params(r["found"]), r["R_before"], r["R_after"], r["explained_fraction"]]

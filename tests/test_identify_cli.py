@@ -332,10 +332,12 @@ def test_report_has_issue_fields(full_run: dict[str, object]) -> None:
     assert set(effect) >= {"name", "params", "improvement"}
     assert effect["params"]["b"] == pytest.approx(VISCOUS_B, rel=0.05)
     assert effect["improvement"] > 0
-    # the improvement is the fall of R = hypot(torque_rmse_arm, torque_rmse_pend) from the refitted rigid model
-    r_refit = math.hypot(report["error_refit"]["torque_rmse_arm"], report["error_refit"]["torque_rmse_pend"])
+    # the improvement is the fall of R = hypot(torque_rmse_arm, torque_rmse_pend) from the rigid model the
+    # selection started from: the refitted one, or the URDF's when the refit is rejected (this log's URDF is exact)
+    start = "error_refit" if report["inertia_refit"]["accepted"] else "error_before"
+    r_start = math.hypot(report[start]["torque_rmse_arm"], report[start]["torque_rmse_pend"])
     r_after = math.hypot(report["error_after"]["torque_rmse_arm"], report["error_after"]["torque_rmse_pend"])
-    assert effect["improvement"] == pytest.approx(r_refit - r_after, rel=0.05)
+    assert effect["improvement"] == pytest.approx(r_start - r_after, rel=0.05)
     assert all({"combination", "resolution"} <= set(i) for i in report["identifiability"])
 
 

@@ -33,7 +33,7 @@ def _parser() -> argparse.ArgumentParser:
         "--holdout", default="0.3", help="final fraction of the log held out, in [0.05, 0.6] (default 0.3)"
     )
     p.add_argument(
-        "--cutoff", type=float, default=3.0, help="residual filter corner frequency [Hz] (default 3)"
+        "--cutoff", type=float, default=2.5, help="residual filter corner frequency [Hz] (default 2.5)"
     )
     p.add_argument("--no-sim", action="store_true", help="skip the open-loop simulations (sim_rmse)")
     p.add_argument(

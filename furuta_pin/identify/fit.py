@@ -93,6 +93,10 @@ class FitResult:
         scale_wanted: the scale the fit reached before the range ``[1 / (1 + tol), 1 + tol]``
             was imposed (equal to ``scale`` inside it) [-].
         unidentified: base-parameter combinations held at the URDF's values (unit vectors, (nb,)).
+        beta_se: standard errors of ``beta``, (nb,) (0 for the held combinations) [units of beta].
+        coeff_cov: covariance of each active effect's linear coefficients, (k, k) each.
+        params_se: standard errors of each active effect's parameters (NaN for a nonlinear
+            setting, fixed by the search and not by the linear fit).
     """
 
     active: list[Active]
@@ -104,6 +108,20 @@ class FitResult:
     scale: float
     unidentified: list[np.ndarray]
     scale_wanted: float = float("nan")
+    beta_se: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    coeff_cov: list[np.ndarray] = field(default_factory=list)
+    params_se: list[dict[str, float]] = field(default_factory=list)
+
+    def wald(self, i: int) -> float:
+        """Wald statistic ``c^T Cov^-1 c`` of the ``i``-th active effect's linear coefficients [-].
+
+        The effect's 95 % confidence region of the coefficients contains zero when this is
+        below the chi-square quantile ``chi2_k(0.95)`` (``1.96^2`` for one coefficient).
+        """
+        c, cov = self.coeffs[i], self.coeff_cov[i]
+        if c.size == 0:
+            return float("inf")
+        return float(c @ np.linalg.pinv(cov, rcond=1e-12, hermitian=True) @ c)
 
     @property
     def rss_train(self) -> float:
@@ -144,6 +162,64 @@ def _null_space(C: np.ndarray, n: int) -> np.ndarray:
     _, s, vt = np.linalg.svd(C)
     rank = int(np.sum(s > 1e-12 * max(s.max(), 1e-300)))
     return vt[rank:].T
+
+
+def _params_se(active: Active, c: np.ndarray, cov: np.ndarray) -> dict[str, float]:
+    """Standard errors of an effect's parameters: the coefficients' covariance through ``params``'s Jacobian.
+
+    ``params`` is linear in the coefficients for most effects; the Jacobian is taken by
+    central differences (step 1e-6 of the coefficient's scale). A parameter that does not
+    depend on the coefficients (a nonlinear setting) has no standard error from the
+    linear fit: NaN.
+    """
+    base = active.effect.params(c, active.settings)
+    if c.size == 0:
+        return {k: float("nan") for k in base}
+    J = np.zeros((len(base), c.size))
+    for j in range(c.size):
+        h = 1e-6 * max(abs(float(c[j])), float(np.sqrt(max(cov[j, j], 0.0))), 1e-300)
+        up, dn = c.copy(), c.copy()
+        up[j] += h
+        dn[j] -= h
+        pu, pd = active.effect.params(up, active.settings), active.effect.params(dn, active.settings)
+        J[:, j] = [(pu[k] - pd[k]) / (2 * h) for k in base]
+    var = np.einsum("ij,jk,ik->i", J, cov, J)
+    dependent = np.any(J != 0.0, axis=1)
+    return {
+        k: float(np.sqrt(max(v, 0.0))) if dep else float("nan") for k, v, dep in zip(base, var, dependent)
+    }
+
+
+HAC_SPAN = 2.0  # [1 / f_c] the lags of the residual's autocovariance kept by the sandwich, in filter periods
+
+
+def _sandwich(A: np.ndarray, r: np.ndarray, ginv: np.ndarray, prep: Any) -> np.ndarray:
+    """Covariance of the least-squares solution with the filtered residual's autocorrelation (Newey-West).
+
+    ``Cov = (A^T A)^-1 S (A^T A)^-1`` with ``S = sum_l w_l Gamma_l`` the autocovariance of the
+    per-interval scores ``s_t = sum_joints a_t r_t`` up to ``L = HAC_SPAN / (f_c Ts)``
+    lags, with Bartlett weights ``w_l = 1 - l / (L + 1)``, times ``n / (n - p)`` for the ``p``
+    fitted parameters (``n = 2 x 2 B T`` the independent samples of both joints). The filter ``F`` correlates the
+    residual over about ``1 / f_c``; the residual is neither white (quantisation rises with
+    frequency) nor of constant variance (friction cases), so ``sigma^2 (A^T A)^-1``, even
+    with an independent-sample count, misstates the covariance (3x too wide on viscous
+    friction, ``bench/identify.py --coverage``); the sandwich's 95 % intervals cover the true
+    value at about the nominal rate there (docs/identification.md).
+    """
+    p = A.shape[1]
+    if p == 0:
+        return np.zeros((0, 0))
+    m = A.shape[0] // 2
+    scores = (A * r[:, None]).reshape(m, 2, p).sum(axis=1)
+    span = int(round(HAC_SPAN / (prep.config.cutoff * prep.ts)))
+    span = min(span, m - 1)
+    S = scores.T @ scores
+    for lag in range(1, span + 1):
+        g = scores[lag:].T @ scores[:-lag]
+        S += (1.0 - lag / (span + 1.0)) * (g + g.T)
+    # the small-sample correction n / (n - p), with n the independent samples of both joints
+    n_ind = 2.0 * prep.n_independent(m)
+    return ginv @ S @ ginv * (n_ind / max(n_ind - p, 1.0))
 
 
 class Fitter:
@@ -214,7 +290,7 @@ class Fitter:
         if anchored:
             rows.append(bp.gravity_row)
             rhs.append(0.0)
-        dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
+        dbeta, c, unident, cov = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
         s = 1.0 + float(bp.gravity_row @ dbeta) / g_nom
         wanted = s
         hi, lo = 1.0 + self.scale_tolerance, 1.0 / (1.0 + self.scale_tolerance)
@@ -222,19 +298,26 @@ class Fitter:
             target = 1.0 if s <= UNFIXED_SCALE else (hi if s > hi else lo)
             rows.append(bp.gravity_row)
             rhs.append((target - 1.0) * g_nom)
-            dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
+            dbeta, c, unident, cov = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
             s = target
         beta = bp.nominal + dbeta
         res = {"train": (y - Ab @ dbeta - Ae @ c).reshape(-1, 2)}
         A1, A2, yy = self._rows(active, react, rkey, "holdout")
         res["holdout"] = (yy - A1 @ dbeta - A2 @ c).reshape(-1, 2)
-        coeffs, params = [], []
+        W, ginv, A = cov
+        nw = W.shape[1]
+        cov_x = _sandwich(A, res["train"].reshape(-1), ginv, self.ctx.prepared)
+        beta_se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", W, cov_x[:nw, :nw], W), 0.0))
+        coeffs, params, coeff_cov, params_se = [], [], [], []
         i = 0
         for a, k in zip(active, ks):
             ci = c[i : i + k]
+            cc = cov_x[nw + i : nw + i + k, nw + i : nw + i + k]
             i += k
             coeffs.append(ci)
             params.append(a.effect.params(ci, a.settings))
+            coeff_cov.append(cc)
+            params_se.append(_params_se(a, ci, cc))
         return FitResult(
             active=list(active),
             beta=beta,
@@ -245,6 +328,9 @@ class Fitter:
             scale=s,
             unidentified=unident,
             scale_wanted=wanted,
+            beta_se=beta_se,
+            coeff_cov=coeff_cov,
+            params_se=params_se,
         )
 
     def _rows(
@@ -337,9 +423,14 @@ class Fitter:
         lower: np.ndarray,
         upper: np.ndarray,
         rkey: bytes | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """``(dbeta, c, unidentified, (W, Ginv, A))``: ``dbeta = d0 + W x_w``, ``A`` the rows of ``(x_w, c)``.
+
+        ``Ginv = (A^T A)^-1``.
+        """
         d0, W, unident = self._subspace(Ab, C, d, rkey)
-        return self._bounded(Ab, Ae, y, d0, W, lower, upper, unident)
+        dbeta, c, unident, ginv = self._bounded(Ab, Ae, y, d0, W, lower, upper, unident)
+        return dbeta, c, unident, (W, ginv, np.hstack((Ab @ W, Ae)))
 
     def _subspace(
         self, Ab: np.ndarray, C: np.ndarray, d: np.ndarray, rkey: bytes | None
@@ -379,12 +470,12 @@ class Fitter:
         lower: np.ndarray,
         upper: np.ndarray,
         unident: list[np.ndarray],
-    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], np.ndarray]:
         yy = y - Ab @ d0
         A = np.hstack((Ab @ W, Ae))
         nw = W.shape[1]
         if A.shape[1] == 0:
-            return d0, np.zeros(0), unident
+            return d0, np.zeros(0), unident, np.zeros((0, 0))
         cn = np.linalg.norm(A, axis=0)
         cn[cn == 0] = 1.0
         lo = np.concatenate((np.full(nw, -np.inf), lower)) * cn
@@ -407,4 +498,5 @@ class Fitter:
         else:
             x = lsq_linear(R, z, bounds=(lo, hi), method="bvls").x
         x = x / cn
-        return d0 + W @ x[:nw], x[nw:], unident
+        ginv = np.linalg.pinv(G, rcond=1e-12, hermitian=True) / np.outer(cn, cn)
+        return d0 + W @ x[:nw], x[nw:], unident, ginv

@@ -68,17 +68,22 @@ class RegressionConfig:
         smooth_order: order of the angle smoother.
         friction_cutoff: corner frequency of the smoother of the velocity that friction
             features use (its sign must be right near reversals) [Hz].
-        edge: seconds dropped at both ends of each filtered segment; None for ``1.5 / cutoff``.
+        edge: seconds dropped at both ends of each filtered segment; None for ``0.75 / cutoff``.
         holdout: the final fraction of the log kept for evaluation.
+        integrated: apply ``F`` to the running sum of an interval series and difference the
+            result (the same filter inside a segment; at its ends the start-up transient is
+            set by the smooth sum, not by one noisy interval); False filters the series
+            directly, the earlier form, kept so that ``bench/identify.py --steps`` can measure it.
     """
 
-    cutoff: float = 3.0  # [Hz]
-    filter_order: int = 2
+    cutoff: float = 2.5  # [Hz]
+    filter_order: int = 4
     smooth_cutoff: float = 25.0  # [Hz]
     smooth_order: int = 4
     friction_cutoff: float = 8.0  # [Hz]
     edge: float | None = None  # [s]
     holdout: float = 0.3  # [-]
+    integrated: bool = True
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.cutoff) and self.cutoff > 0):
@@ -94,7 +99,7 @@ class RegressionConfig:
 
     def edge_seconds(self) -> float:
         """Seconds dropped at each segment end [s]."""
-        return 1.5 / self.cutoff if self.edge is None else float(self.edge)
+        return 0.75 / self.cutoff if self.edge is None else float(self.edge)
 
 
 def rates(q: np.ndarray, ts: float) -> np.ndarray:
@@ -157,6 +162,22 @@ class Prepared:
             self.config.filter_order, min(self.config.cutoff, 0.45 * fs), fs=fs, output="sos"
         )
 
+    @cached_property
+    def noise_bandwidth(self) -> float:
+        """Noise-equivalent bandwidth of the zero-phase filter ``F``, ``B = int_0^{fs/2} |H(f)|^4 df`` [Hz].
+
+        ``|H|^4`` because ``F`` runs forward and backward; for a Butterworth of order ``n`` at
+        ``f_c``, ``B = (2n - 1) / (2n) * (pi / 2n) / sin(pi / 2n) * f_c`` (0.83 f_c for n = 2,
+        0.90 f_c for n = 4). A filtered series of duration ``T`` holds about ``2 B T``
+        independent samples.
+        """
+        f, h = signal.sosfreqz(self.sos, worN=8192, fs=1.0 / self.ts)
+        return float(np.trapezoid(np.abs(h) ** 4, f))
+
+    def n_independent(self, m: int) -> float:
+        """Independent samples in ``m`` filtered intervals of one joint, ``2 B m Ts`` [-]."""
+        return 2.0 * self.noise_bandwidth * m * self.ts
+
     def segment_slices(self) -> tuple[slice, slice]:
         """Interval slices of the training and the held-out segment (before edge removal)."""
         return slice(0, self.split), slice(self.split, self.n)
@@ -172,7 +193,13 @@ class Prepared:
         """``F`` applied to the interval series ``x`` (n, ...) on one segment, edges dropped."""
         sl = self.segment_slices()[0 if segment == "train" else 1]
         seg = np.asarray(x, dtype=float)[sl]
-        y = signal.sosfiltfilt(self.sos, seg, axis=0)
+        # F commutes with the difference: filter the running sum (an impulse, smooth) and difference it,
+        # so that the filter's start-up transient is set by the smooth sum, not by a noisy first interval
+        if self.config.integrated:
+            s = np.concatenate((np.zeros((1,) + seg.shape[1:]), np.cumsum(seg, axis=0)))
+            y = np.diff(signal.sosfiltfilt(self.sos, s, axis=0), axis=0)
+        else:
+            y = signal.sosfiltfilt(self.sos, seg, axis=0)
         e = int(round(self.config.edge_seconds() / self.ts))
         return y[e : seg.shape[0] - e]
 

@@ -103,7 +103,7 @@ def structure(
     probes_holdout: np.ndarray,
     res_train: np.ndarray,
     res_holdout: np.ndarray,
-    ridge: float = 1e-3,
+    ridge: float = 1e-2,  # the 2.5 Hz 4th-order filter leaves few independent samples for 64 probes
 ) -> Structure:
     """Fit the probes (filtered, both segments given) to the training residual; score on the held-out one."""
     A = probes_train.reshape(-1, probes_train.shape[2])

@@ -8,12 +8,15 @@ smallest *held-out* residual is added if
 * the F-test on the held-out residual sums of squares rejects "no improvement" at
   ``alpha``: ``F = ((RSS0 - RSS1) / k) / (RSS1 / (n_eff - k))`` with ``k`` the effect's
   parameters (linear and nonlinear) and ``n_eff`` the number of independent samples
-  of the filtered residual, ``n_eff = 2 B T`` per joint with ``B = 0.83 f_c`` the
-  noise-equivalent bandwidth of the zero-phase second-order filter and ``T`` the
-  held-out duration; and
+  of the filtered residual, ``n_eff = 2 B T`` per joint with ``B`` the
+  noise-equivalent bandwidth of the zero-phase filter (:attr:`.regression.Prepared.noise_bandwidth`) and
+  ``T`` the held-out duration; and
 * the held-out RSS falls by at least ``min_gain`` (relative): a statistically
   detectable but negligible effect is not reported; and
-* its parameters are physical (:meth:`Effect.implausible`).
+* its parameters are physical (:meth:`Effect.implausible`); and
+* the 95 % confidence region of its linear coefficients (the regression covariance
+  of :class:`.fit.FitResult`, with the filtered residual's independent-sample count)
+  excludes zero.
 
 The loop repeats until no candidate qualifies; then the nonlinear settings of the
 chosen effects are refined once more jointly (coordinate descent).
@@ -80,11 +83,11 @@ class Selection:
     improvements: list[float] = field(default_factory=list)
 
 
-def n_effective(fitter: Fitter) -> float:
-    """Independent samples of the filtered held-out residual, both joints [-]."""
+def n_effective(fitter: Fitter, segment: str = "holdout") -> float:
+    """Independent samples of the filtered residual of one segment, both joints: ``2 B T`` per joint [-]."""
     prep = fitter.ctx.prepared
-    m = fitter._phi["holdout"].shape[0]
-    return 2.0 * 2.0 * 0.83 * prep.config.cutoff * m * prep.ts
+    m = fitter._phi[segment].shape[0]
+    return 2.0 * prep.n_independent(m)
 
 
 def fit_effect(fitter: Fitter, base: list[Active], effect: Effect) -> FitResult:
@@ -125,6 +128,25 @@ def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: int) -> tu
     return float(f), p, float(gain)
 
 
+CONFIDENCE = 0.95  # [-] level of the coefficients' confidence region an effect must exclude zero from
+
+
+def _includes_zero(fit: FitResult) -> str | None:
+    """Why the last effect of ``fit`` is not supported: its coefficients' 95 % region contains zero, or None.
+
+    For one coefficient that is ``|c| < 1.96 se``; for ``k`` coefficients the Wald
+    statistic ``c^T Cov^-1 c`` below ``chi2_k(0.95)``.
+    """
+    k = fit.coeffs[-1].size
+    if k == 0:
+        return None
+    w = fit.wald(len(fit.active) - 1)
+    limit = float(stats.chi2.ppf(CONFIDENCE, k))
+    if w < limit:
+        return f"its {CONFIDENCE:.0%} confidence region includes zero (Wald {w:.3g} < {limit:.3g})"
+    return None
+
+
 def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None = None) -> Selection:
     """Greedy forward selection (see the module docstring)."""
     cfg = config or SelectionConfig()
@@ -136,7 +158,7 @@ def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None
         for effect in pool:
             r = fit_effect(fitter, current.active, effect)
             f, p, gain = significance(fitter, current, r, _k(effect, r))
-            why = effect.implausible(r.params[-1])
+            why = effect.implausible(r.params[-1]) or _includes_zero(r)
             steps.append(Step(effect.name, r, f, p, gain, why))
         out.rounds.append(steps)
         eligible = [
