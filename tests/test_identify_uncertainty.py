@@ -95,3 +95,29 @@ def test_base_parameter_errors_exposed(viscous_identification) -> None:  # type:
     assert final.beta_se.shape == final.beta.shape
     assert np.all(np.isfinite(final.beta_se)) and np.all(final.beta_se >= 0)
     assert np.count_nonzero(final.beta_se > 0) >= final.beta.size - len(final.unidentified) - 1
+
+
+def test_bench_coverage_command_runs(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``python bench/identify.py --coverage N`` (docs/identification.md) writes the coverage of N logs' intervals."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bench = Path(__file__).resolve().parent.parent / "bench" / "identify.py"
+    out = tmp_path / "cov.json"
+    proc = subprocess.run(
+        [sys.executable, str(bench), "--coverage", "2", "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(out.read_text())
+    assert result["logs"] == 2 and result["intervals"] == 4
+    assert 0.0 <= result["coverage"] <= 1.0
+    bad = subprocess.run(
+        [sys.executable, str(bench), "--steps", "0,x"], capture_output=True, text=True, timeout=120
+    )
+    assert bad.returncode == 2 and "error:" in bad.stderr and "--steps" in bad.stderr
+    assert "Traceback" not in bad.stderr

@@ -24,9 +24,10 @@ exact zero-order hold of the input):
    inertial parameters, its regressor is ``Phi_k`` (per joint, N m per unit
    parameter).
 3. Filter every interval series (``Phi``, the torque and each effect's columns)
-   with the *same* zero-phase low-pass ``F`` (Butterworth, ``cutoff``), separately
-   on the training and the held-out segment, and drop ``edge`` seconds at the
-   ends of each segment.
+   with the *same* zero-phase low-pass ``F`` (4th-order Butterworth at ``cutoff``,
+   2.5 Hz), separately on the training and the held-out segment, and drop ``edge``
+   seconds at the ends of each segment. ``F`` runs on the running sum of the series,
+   and the result is differenced (:meth:`Prepared.filtered`).
 
 The torque residual (N m, per joint) is
 
@@ -35,8 +36,8 @@ The torque residual (N m, per joint) is
 the filtered measured torque (``tau_pend = 0``) minus the filtered torque the
 model needs along the measured motion. ``torque_rmse_*`` is its RMS on the
 held-out segment. On a clean simulated log at 1600/4000 counts per revolution
-and 200 Hz the floor is 0.31 % of the RMS commanded torque
-(docs/identification.md).
+and 200 Hz the floor is 0.08 to 0.2 % of the RMS commanded torque over excitation
+seeds 0 to 5 (docs/identification.md, "Accuracy at the floor").
 """
 
 from __future__ import annotations
