@@ -473,6 +473,12 @@ def _fmt_params(params: dict[str, Any]) -> str:
     return "; ".join(parts) or "-"
 
 
+def _written(path: Path, payload: dict[str, Any]) -> int:
+    """Write the JSON, say where, and return the exit status 0."""
+    print(f"wrote {write_json(path, payload)}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark (or the case table), print it, write the JSON; returns the exit status."""
     parser = argparse.ArgumentParser(prog="bench/identify.py", description=__doc__.split("\n\n")[0])
@@ -524,9 +530,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         cov = coverage(args.coverage, 6.0)
         print(table(list(cov), [list(cov.values())]))
-        path = write_json(args.json or RESULTS / "identify_coverage.json", cov)
-        print(f"wrote {path}")
-        return 0
+        return _written(args.json or RESULTS / "identify_coverage.json", cov)
     if args.steps is not None:
         steps = steps_table(seeds)
         rows = [
@@ -535,15 +539,11 @@ def main(argv: list[str] | None = None) -> int:
             for label, v in row.items()
         ]
         print(table(["seed", "method", "floor (clean)", "coulomb_arm", "lugre_arm"], rows))
-        path = write_json(args.json or RESULTS / "identify_steps.json", steps)
-        print(f"wrote {path}")
-        return 0
+        return _written(args.json or RESULTS / "identify_steps.json", steps)
     if args.seeds is not None and args.table:
         result = seed_table(seeds, simulate=not args.no_sim)
         _print_seed_table(result)
-        path = write_json(args.json or RESULTS / "identify_seed_table.json", result)
-        print(f"wrote {path}")
-        return 0
+        return _written(args.json or RESULTS / "identify_seed_table.json", result)
     if args.seeds is not None:
         result = friction_seeds(seeds)
         rows = [

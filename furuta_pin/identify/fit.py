@@ -198,8 +198,7 @@ def _sandwich(A: np.ndarray, r: np.ndarray, ginv: np.ndarray, prep: Any) -> np.n
 
     ``Cov = (A^T A)^-1 S (A^T A)^-1`` with ``S = sum_l w_l Gamma_l`` the autocovariance of the
     per-interval scores ``s_t = sum_joints a_t r_t`` up to ``L = HAC_SPAN / (f_c Ts)``
-    lags, with Bartlett weights ``w_l = 1 - l / (L + 1)``, times ``n / (n - p)`` for the ``p``
-    fitted parameters (``n = 2 x 2 B T`` the independent samples of both joints). The filter ``F`` correlates the
+    lags, with Bartlett weights ``w_l = 1 - l / (L + 1)``. The filter ``F`` correlates the
     residual over about ``1 / f_c``; the residual is neither white (quantisation rises with
     frequency) nor of constant variance (friction cases), so ``sigma^2 (A^T A)^-1``, even
     with an independent-sample count, misstates the covariance (3x too wide on viscous
@@ -217,9 +216,7 @@ def _sandwich(A: np.ndarray, r: np.ndarray, ginv: np.ndarray, prep: Any) -> np.n
     for lag in range(1, span + 1):
         g = scores[lag:].T @ scores[:-lag]
         S += (1.0 - lag / (span + 1.0)) * (g + g.T)
-    # the small-sample correction n / (n - p), with n the independent samples of both joints
-    n_ind = 2.0 * prep.n_independent(m)
-    return ginv @ S @ ginv * (n_ind / max(n_ind - p, 1.0))
+    return ginv @ S @ ginv
 
 
 class Fitter:
