@@ -324,7 +324,7 @@ def _print_seed_table(result: dict[str, Any]) -> None:
     for seed, res in result.items():
         rows = []
         for name, r in res["cases"].items():
-            ok = "ok" if r["found_ok"] else "WRONG"
+            ok = "outside" if name in OUTSIDE else ("ok" if r["found_ok"] else "WRONG")
             frac = r["explained_fraction"]
             rows.append(
                 [

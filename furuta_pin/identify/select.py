@@ -18,8 +18,10 @@ smallest *held-out* residual is added if
   of :class:`.fit.FitResult`, with the filtered residual's independent-sample count)
   excludes zero.
 
-The loop repeats until no candidate qualifies; then the nonlinear settings of the
-chosen effects are refined once more jointly (coordinate descent).
+When no single candidate qualifies, the best pair among the round's three largest
+held-out gains is tried under the same rules (:func:`_pair`). The loop repeats until
+no candidate or pair qualifies; then the nonlinear settings of the chosen effects are
+refined once more jointly (coordinate descent).
 """
 
 from __future__ import annotations
@@ -147,6 +149,48 @@ def _includes_zero(fit: FitResult) -> str | None:
     return None
 
 
+PAIR_CANDIDATES = 3  # [-] the candidates of a round with the largest held-out gain that are tried in pairs
+
+
+def _pair(
+    fitter: Fitter, current: FitResult, steps: list[Step], pool: list[Effect], cfg: SelectionConfig
+) -> tuple[Step, Step] | None:
+    """Two effects that qualify together when no single one does, or None.
+
+    Effects that act on the same rows can each look insignificant alone (a torque gain
+    fitted without the encoder offset and the tilt that share its rows comes out biased
+    and worse on held-out data) and be clearly significant together. Among the
+    :data:`PAIR_CANDIDATES` plausible candidates of the round with the largest held-out
+    gain, every pair is fitted jointly; the best pair by held-out RSS is returned if
+    it passes the same F-test with both effects' parameters counted, the same gain
+    threshold, and both effects' confidence regions exclude zero.
+    """
+    by_name = {e.name: e for e in pool}
+    top = sorted(
+        (s for s in steps if s.rejected is None or "confidence" in s.rejected), key=lambda s: -s.gain
+    )
+    names = [s.name for s in top[:PAIR_CANDIDATES]]
+    best: tuple[Step, Step] | None = None
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            ea, eb = by_name[a], by_name[b]
+            one = fit_effect(fitter, current.active, ea)
+            two = fit_effect(fitter, one.active, eb)
+            k = _k(ea, one) + _k(eb, two)
+            f, p, gain = significance(fitter, current, two, k)
+            why = ea.implausible(two.params[-2]) or eb.implausible(two.params[-1]) or _includes_zero(two)
+            if why is None:
+                sub = FitResult(**{**two.__dict__})
+                sub.active, sub.coeffs, sub.coeff_cov = two.active[:-1], two.coeffs[:-1], two.coeff_cov[:-1]
+                why = _includes_zero(sub)
+            logger.info("  pair %s + %s: gain %6.3f  F %8.3g  p %.2g %s", a, b, gain, f, p, why or "")
+            if why is None and p < cfg.alpha and gain >= cfg.min_gain:
+                if best is None or two.rss_holdout < best[1].fit.rss_holdout:
+                    first = Step(a, one, float("nan"), float("nan"), float("nan"))
+                    best = (first, Step(b, two, f, p, gain))
+    return best
+
+
 def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None = None) -> Selection:
     """Greedy forward selection (see the module docstring)."""
     cfg = config or SelectionConfig()
@@ -174,7 +218,17 @@ def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None
                 s.rejected or "",
             )
         if not eligible:
-            break
+            pair = _pair(fitter, current, steps, pool, cfg)
+            if pair is None:
+                break
+            first, second = pair
+            out.rounds.append([second])
+            out.improvements.append(current.combined_holdout() - first.fit.combined_holdout())
+            out.improvements.append(first.fit.combined_holdout() - second.fit.combined_holdout())
+            current = second.fit
+            pool = [e for e in pool if e.name not in (first.name, second.name)]
+            logger.info("added the pair %s + %s", first.name, second.name)
+            continue
         best = min(eligible, key=lambda s: s.fit.rss_holdout)
         out.improvements.append(current.combined_holdout() - best.fit.combined_holdout())
         current = best.fit
