@@ -56,10 +56,12 @@ def check_poles(poles: Sequence[complex] | np.ndarray, n: int = 4) -> np.ndarray
 
 
 def place_gain(A: np.ndarray, B: np.ndarray, poles: Sequence[complex] | np.ndarray) -> np.ndarray:
-    """The gain ``K`` (1 x n) with ``eig(A - B K) = poles``, by Ackermann's formula (single input).
+    """The gain ``K`` with ``eig(A - B K) = poles``: Ackermann's formula for a single input.
+
+    A multi-input ``B`` is placed by :func:`scipy.signal.place_poles` instead.
 
     Raises:
-        DesignError: bad poles, a multi-input ``B``, or ``(A, B)`` not controllable.
+        DesignError: bad poles, or ``(A, B)`` not controllable.
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(A.shape[0], -1)
@@ -80,7 +82,8 @@ def place_gain(A: np.ndarray, B: np.ndarray, poles: Sequence[complex] | np.ndarr
     err = np.abs(got - np.sort_complex(p)).max() / max(np.abs(p).max(), 1.0)
     if err > 1e-6:
         logger.warning("pole placement is ill-conditioned: closed-loop poles off by %.3g (relative)", err)
-    return K[None, :]
+    out: np.ndarray = K[None, :]
+    return out
 
 
 class PolePlacement(StateFeedback):
@@ -127,4 +130,4 @@ class PolePlacement(StateFeedback):
         else:
             Ad, Bd = zoh(A, B, ts)
             K = place_gain(Ad, Bd, np.exp(p * ts))
-        return cls(K.reshape(-1), x_ref=np.array(x_eq, dtype=float), poles=p, ts=ts)
+        return cls(K.reshape(-1), x_ref=np.array(x_eq, dtype=float), poles=p.tolist(), ts=ts)

@@ -26,23 +26,55 @@ with ``theta1d`` frozen. With ``fallback`` set to an angle [rad], it returns to
 swing-up if ``|theta1 - theta1d|`` exceeds it (off by default, as in the C++).
 
 The stabiliser receives the state with ``theta1d`` subtracted from the pendulum
-angle (a state about the upright ``0``); the arm angle is passed unchanged.
+angle (a state about the upright ``0``); the arm angle is passed unchanged, or, with
+``arm_reference="catch"``, relative to the arm angle at the catch.
+
+The rig's own catch region (:func:`lyapunov_region`, the default run's) is a level set of the
+Lyapunov function ``x' P x`` of the stabiliser's *sampled* closed loop at the run's period,
+on which ``V`` decreases over one sample of the nonlinear, torque-limited plant at seeded states; :class:`LyapunovRegion` is its slice at a zero arm error.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
-from typing import Literal
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal, cast
 
 import numpy as np
+import scipy.linalg as sla
 
 from furuta_pin.controllers.base import Controller
+from furuta_pin.controllers.kernel import (
+    MEM_ARM_TARGET,
+    MEM_MODE,
+    MEM_T_CATCH,
+    MEM_TARGET,
+    Kernel,
+    has_numba,
+    kernel_of,
+    njit,
+)
 from furuta_pin.errors import ControllerError
+from furuta_pin.model.dynamics import FurutaModel
+from furuta_pin.model.integrate import rk4_step
+from furuta_pin.model.linear import linearise, zoh
 from furuta_pin.validate import require_number
 
-__all__ = ["CATCH_TESTS", "DEFAULT_REGION", "CatchRegion", "Supervisor", "catch_test", "nearest_upright"]
+__all__ = [
+    "CATCH_TESTS",
+    "DEFAULT_REGION",
+    "CatchRegion",
+    "LyapunovRegion",
+    "Supervisor",
+    "catch_kernel",
+    "catch_test",
+    "lyapunov_region",
+    "nearest_upright",
+    "supervise",
+    "supervisor_law",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -55,12 +87,117 @@ def nearest_upright(theta_pend: float) -> float:
     return TWO_PI * math.floor(theta_pend / TWO_PI + 0.5)
 
 
+# The switching parameters of the kernels: (test, angle, rate, arm_rate, fallback, arm reference at
+# the catch (1) or zero (0), Lyapunov level, P (3 x 3, row-major)); test 0: Fig. 15.8, 1: the C++
+# listing, 2: a CatchRegion window, 3: a LyapunovRegion.
+_SIMULATION, _EXPERIMENT, _WINDOW, _LYAPUNOV = 0.0, 1.0, 2.0, 3.0
+N_SWITCH = 16
+
+
+@njit
+def catch_kernel(prm: np.ndarray, e: float, de: float, arm: float) -> bool:
+    """The catch test of the switching parameters ``prm`` on ``e`` [rad], ``de`` and ``arm`` [rad/s].
+
+    ``e`` is the pendulum error, ``de`` its rate, ``arm`` the arm rate.
+    Fig. 15.8 ``sqrt(3 e^2 + 0.1 de^2) < 0.2``; the C++ listing (section 15.10) ``3 e^2 + de^2 < 0.05``;
+    the window ``|e| < angle``, ``|de| < rate``, ``|arm| < arm_rate``; the Lyapunov region
+    ``z' P z < level`` with ``z = (e, arm, de)``.
+    """
+    kind = prm[0]
+    if kind == 0.0:
+        return math.sqrt(3.0 * e * e + 0.1 * de * de) < 0.2
+    if kind == 1.0:
+        return 3.0 * e * e + de * de < 0.05
+    if kind == 2.0:
+        inside: bool = abs(e) < prm[1] and abs(de) < prm[2] and abs(arm) < prm[3]
+        return inside
+    z0, z1, z2 = e, arm, de
+    v = (
+        z0 * (prm[7] * z0 + prm[8] * z1 + prm[9] * z2)
+        + z1 * (prm[10] * z0 + prm[11] * z1 + prm[12] * z2)
+        + z2 * (prm[13] * z0 + prm[14] * z1 + prm[15] * z2)
+    )
+    below: bool = v < prm[6]
+    return below
+
+
+@njit
+def supervise(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float) -> int:
+    """One sample of the supervisor's switching on the memory ``mem`` (see :mod:`.kernel`).
+
+    Returns 1 if the pendulum fell (back to swing-up), 2 if it was caught, 3 both, 0 neither.
+    """
+    event = 0
+    if mem[MEM_MODE] == 1.0 and prm[4] > 0.0 and abs(p - mem[MEM_TARGET]) > prm[4]:
+        mem[MEM_MODE] = 0.0
+        event += 1
+    if mem[MEM_MODE] == 0.0:
+        target = TWO_PI * math.floor(p / TWO_PI + 0.5)
+        if catch_kernel(prm, p - target, vp, va):
+            mem[MEM_MODE] = 1.0
+            mem[MEM_TARGET] = target
+            mem[MEM_ARM_TARGET] = a if prm[5] == 1.0 else 0.0
+            mem[MEM_T_CATCH] = t
+            event += 2
+    return event
+
+
+def _switch_vector(kind: float, fallback: float | None, arm_catch: bool, test: object = None) -> np.ndarray:
+    """The switching parameters (see above) of a catch test."""
+    prm = np.zeros(N_SWITCH)
+    prm[0] = kind
+    prm[4] = 0.0 if fallback is None else fallback
+    prm[5] = 1.0 if arm_catch else 0.0
+    if isinstance(test, CatchRegion):
+        prm[1:4] = (test.angle, test.rate, test.arm_rate)
+    elif isinstance(test, LyapunovRegion):
+        prm[6] = test.level
+        prm[7:16] = np.asarray(test.P, dtype=float).reshape(9)
+    return prm
+
+
+#: A kernel law ``law(prm, mem, t, a, p, da, dp) -> u`` (see :mod:`.kernel`).
+Law = Callable[..., float]
+
+_COMPOSED: dict[tuple[Law, Law], Law] = {}
+
+
+def supervisor_law(swing: Law, stabiliser: Law) -> Law:
+    """The supervisor's kernel composed of two stateless kernels (compiled once per pair).
+
+    Its parameters are ``(switching (N_SWITCH), n, swing params (n), stabiliser params)``; the
+    stabiliser sees the state minus the caught upright and arm reference, as :class:`Supervisor`.
+    """
+    key = (swing, stabiliser)
+    if key not in _COMPOSED:
+
+        def law(
+            prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float
+        ) -> float:
+            supervise(prm, mem, t, a, p, va, vp)
+            n = int(prm[N_SWITCH])
+            if mem[MEM_MODE] == 1.0:
+                rest = prm[N_SWITCH + 1 + n :]
+                return stabiliser(rest, mem, t, a - mem[MEM_ARM_TARGET], p - mem[MEM_TARGET], va, vp)
+            return swing(prm[N_SWITCH + 1 : N_SWITCH + 1 + n], mem, t, a, p, va, vp)
+
+        _COMPOSED[key] = _nb_njit(law) if has_numba() else law
+    return _COMPOSED[key]
+
+
+def _nb_njit(fn: Law) -> Law:
+    """Compile ``fn`` with numba, uncached (a closure over compiled functions cannot be cached)."""
+    import numba
+
+    return cast(Law, numba.njit(fn))
+
+
 def _simulation(e: float, de: float) -> bool:
-    return math.sqrt(3.0 * e * e + 0.1 * de * de) < 0.2
+    return bool(catch_kernel(_switch_vector(_SIMULATION, None, False), e, de, 0.0))
 
 
 def _experiment(e: float, de: float) -> bool:
-    return 3.0 * e * e + de * de < 0.05
+    return bool(catch_kernel(_switch_vector(_EXPERIMENT, None, False), e, de, 0.0))
 
 
 @dataclass(frozen=True)
@@ -87,14 +224,148 @@ class CatchRegion:
 
     def __call__(self, e: float, de: float, arm_rate: float = 0.0) -> bool:
         """Whether the pendulum error ``e``, its rate ``de`` and the arm rate are inside the window."""
-        return abs(e) < self.angle and abs(de) < self.rate and abs(arm_rate) < self.arm_rate
+        return bool(catch_kernel(_switch_vector(_WINDOW, None, False, self), e, de, arm_rate))
 
 
 #: The catch window (0.3 rad, 4 rad/s) of the registry's ``textbook_window``, ``astrom`` and
 #: ``speed_gradient`` entries (docs/simulation.md: 100 % of the default grid for ``textbook_window``).
 DEFAULT_REGION = CatchRegion(0.3, 4.0)
 
-CATCH_TESTS = {"simulation": _simulation, "experiment": _experiment, "region": DEFAULT_REGION}
+CATCH_TESTS: dict[str, Callable[[float, float], bool]] = {
+    "simulation": _simulation,
+    "experiment": _experiment,
+    "region": DEFAULT_REGION,
+}
+
+
+@dataclass(frozen=True)
+class LyapunovRegion:
+    """The catch region ``V(z) = z' P z < level`` of a stabiliser's sampled closed loop.
+
+    ``z = (e, dtheta_arm, e')``: the pendulum error, the arm rate and the pendulum rate,
+    with the arm error zero (the supervisor then regulates the arm to its angle at the
+    catch, ``arm_reference="catch"``). ``P`` is the 3 x 3 slice of the 4 x 4 Lyapunov matrix
+    at the arm-angle coordinate, so the region is the slice of a verified level set
+    (:func:`lyapunov_region`).
+
+    Attributes:
+        P: the 3 x 3 slice, rows and columns ``(theta_pend, dtheta_arm, dtheta_pend)``.
+        level: the catch level (a fraction :attr:`margin` of the verified level).
+        verified: the verified level ``c``: ``V`` decreases on ``{x' P4 x <= c}`` [-].
+        margin: ``level / verified``, room for the measurement error at the catch [-].
+    """
+
+    P: np.ndarray = field(compare=False)
+    level: float
+    verified: float
+    margin: float
+
+    def __call__(self, e: float, de: float, arm_rate: float = 0.0) -> bool:
+        """Whether the pendulum error ``e``, its rate ``de`` and the arm rate are inside."""
+        return bool(catch_kernel(_switch_vector(_LYAPUNOV, None, False, self), e, de, arm_rate))
+
+    def half_widths(self) -> tuple[float, float, float]:
+        """The largest ``|e|`` [rad], ``|dtheta_arm|`` and ``|de|`` [rad/s] in the region."""
+        w = np.sqrt(self.level * np.diag(np.linalg.inv(self.P)))
+        return float(w[0]), float(w[1]), float(w[2])
+
+    def rate_at_upright(self) -> float:
+        """The largest ``|de|`` at ``e = 0`` with the arm at rest [rad/s]."""
+        return float(math.sqrt(self.level / self.P[2, 2]))
+
+
+def _sample_ellipsoid(P: np.ndarray, level: float, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` points of ``{x' P x <= level}``: half on its surface, half inside (radius ``u^(1/4)``)."""
+    dim = P.shape[0]
+    d = rng.normal(size=(n, dim))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    r = np.ones(n)
+    r[n // 2 :] = rng.random(n - n // 2) ** (1.0 / dim)
+    L = np.linalg.cholesky(P)  # P = L L', x = sqrt(level) L'^-1 (r d) has x' P x = level r^2
+    x: np.ndarray = math.sqrt(level) * np.linalg.solve(L.T, (d * r[:, None]).T).T
+    return x
+
+
+def lyapunov_region(
+    model: FurutaModel,
+    K: np.ndarray,
+    ts: float,
+    torque_limit: float = math.inf,
+    *,
+    weight: np.ndarray | None = None,
+    substep: float = 1e-3,
+    samples: int = 300,
+    margin: float = 0.5,
+    max_angle: float = 1.0,
+    seed: int = 0,
+) -> LyapunovRegion:
+    """A catch region for ``u = -K x`` at sample period ``ts``: a verified level set of ``V = x' P x``.
+
+    1. ``P`` solves the discrete Lyapunov equation ``Acl' P Acl - P = -W`` of the sampled
+       linear closed loop ``Acl = Ad - Bd K`` (zero-order hold of the upright linearisation),
+       with ``W = weight`` (default the identity; an LQR passes its ``Q + K' R K``, for which
+       ``P`` is the Riccati solution).
+    2. The level starts at the largest ``c`` with ``|theta_pend| <= max_angle`` on ``{x' P x <= c}``.
+    3. Sampled check on the nonlinear plant: ``samples`` seeded states of the level set (half on
+       its surface) are advanced one sample (RK4, substeps ``<= substep``, the torque clipped to
+       ``torque_limit``); while ``V`` fails to decrease at any of them, ``c`` shrinks by 0.8. The
+       set is therefore a sampled estimate of a region of attraction of the saturated loop (the
+       linear bound ``c <= u_max^2 / (K P^-1 K')``, inside which the torque never saturates, is
+       far smaller on the torque-limited rigs).
+
+    The catch level is ``margin * c``: a state measured inside it (quantised angles, estimated
+    rates) is still inside the verified set.
+
+    Raises:
+        ControllerError: the sampled linear closed loop is not stable, or no level passes the check.
+    """
+    K = np.asarray(K, dtype=float).reshape(1, 4)
+    A, B = linearise(model)
+    Ad, Bd = zoh(A, B, ts)
+    Acl = Ad - Bd @ K
+    rho = float(np.max(np.abs(np.linalg.eigvals(Acl))))
+    if rho >= 1.0:
+        raise ControllerError(
+            f"the stabiliser's sampled closed loop at ts = {ts:g} s is unstable (spectral radius {rho:.4g})"
+        )
+    W = np.eye(4) if weight is None else np.asarray(weight, dtype=float)
+    P = sla.solve_discrete_lyapunov(Acl.T, W)
+    P = 0.5 * (P + P.T)
+    Pinv = np.linalg.inv(P)
+    level = max_angle**2 / Pinv[1, 1]
+    m = max(1, math.ceil(ts / substep - 1e-9))
+    h = ts / m
+    rng = np.random.default_rng(seed)
+    for _ in range(60):
+        X = _sample_ellipsoid(P, level, samples, rng)
+        if _decreases(model, K, P, X, torque_limit, h, m):
+            break
+        level *= 0.8
+    else:
+        raise ControllerError(
+            f"no level set of the stabiliser's Lyapunov function passed the check at ts = {ts:g} s"
+        )
+    keep = [1, 2, 3]
+    return LyapunovRegion(P[np.ix_(keep, keep)].copy(), margin * level, level, margin)
+
+
+def _decreases(
+    model: FurutaModel, K: np.ndarray, P: np.ndarray, X: np.ndarray, limit: float, h: float, m: int
+) -> bool:
+    """Whether ``V(x_next) < V(x)`` for every row of ``X`` over one held sample."""
+    k = K.reshape(-1)
+    for x in X:
+        u = min(max(-float(k @ x), -limit), limit)
+
+        def f(s: np.ndarray, u: float = u) -> np.ndarray:
+            return model.dynamics(s, u)
+
+        s = x.copy()
+        for _ in range(m):
+            s = rk4_step(f, s, h)
+        if not float(s @ P @ s) < float(x @ P @ x):
+            return False
+    return True
 
 
 def catch_test(name: str, error: float, rate: float) -> bool:
@@ -111,24 +382,39 @@ class Supervisor(Controller):
     Args:
         swing_up: the swing-up law (sees the raw measured state).
         stabiliser: the balancing law (sees the state about ``theta1d``).
-        catch: ``"simulation"``, ``"experiment"``, ``"region"`` or a :class:`CatchRegion`.
+        catch: ``"simulation"``, ``"experiment"``, ``"region"``, a :class:`CatchRegion` or a
+            :class:`LyapunovRegion`.
         fallback: return to swing-up beyond this pendulum error [rad]; ``None`` latches.
         name: a label.
+        arm_reference: ``"zero"``: the stabiliser regulates the arm to 0 (the textbook's);
+            ``"catch"``: to the arm angle at the catch (the region of a :class:`LyapunovRegion`
+            assumes a zero arm error at the catch).
 
     Attributes:
         theta1d: the upright target chosen at the catch [rad] (``None`` before).
+        theta0d: the arm reference of the stabiliser [rad] (0, or the arm angle at the catch).
         t_catch: the time of the (last) catch [s] (``None`` before).
     """
+
+    theta1d: float | None
+    t_catch: float | None
 
     def __init__(
         self,
         swing_up: Controller,
         stabiliser: Controller,
-        catch: CatchName | CatchRegion = "simulation",
+        catch: CatchName | CatchRegion | LyapunovRegion = "simulation",
         fallback: float | None = None,
         name: str = "supervisor",
+        arm_reference: Literal["zero", "catch"] = "zero",
     ) -> None:
-        if isinstance(catch, CatchRegion):
+        if arm_reference not in ("zero", "catch"):
+            raise ControllerError(
+                f"Supervisor 'arm_reference' must be 'zero' or 'catch', got {arm_reference!r}"
+            )
+        self.arm_reference = arm_reference
+        self._test: CatchRegion | LyapunovRegion | Callable[[float, float], bool]
+        if isinstance(catch, (CatchRegion, LyapunovRegion)):
             self._test = catch
         elif isinstance(catch, str) and catch in CATCH_TESTS:
             self._test = CATCH_TESTS[catch]
@@ -146,15 +432,64 @@ class Supervisor(Controller):
         self.reset()
 
     def _caught(self, e: float, de: float, arm_rate: float) -> bool:
+        return bool(catch_kernel(self._switch_params(), e, de, arm_rate))
+
+    def _switch_params(self) -> np.ndarray:
+        """The switching parameters of :func:`supervise` (cached while the settings stay)."""
+        key = (self._test, self.catch, self.fallback, self.arm_reference)
+        cached = getattr(self, "_switch_cache", None)
+        if cached is not None and cached[0] == key:
+            prm_cached: np.ndarray = cached[1]
+            return prm_cached
         if isinstance(self._test, CatchRegion):
-            return self._test(e, de, arm_rate)
-        return bool(self._test(e, de))
+            kind = _WINDOW
+        elif isinstance(self._test, LyapunovRegion):
+            kind = _LYAPUNOV
+        else:
+            kind = _SIMULATION if self.catch == "simulation" else _EXPERIMENT
+        prm = _switch_vector(kind, self.fallback, self.arm_reference == "catch", self._test)
+        self._switch_cache = (key, prm)
+        return prm
+
+    def _memory(self) -> np.ndarray:
+        """The switching state as a kernel memory vector."""
+        return np.array(
+            (
+                1.0 if self.balancing else 0.0,
+                0.0 if self.theta1d is None else self.theta1d,
+                math.nan if self.t_catch is None else self.t_catch,
+                self.theta0d,
+            )
+        )
+
+    def _restore(self, mem: np.ndarray) -> None:
+        """Take the switching state from a kernel memory vector."""
+        self.balancing = bool(mem[MEM_MODE] == 1.0)
+        caught = not math.isnan(mem[MEM_T_CATCH])
+        self.theta1d = float(mem[MEM_TARGET]) if caught else None
+        self.theta0d = float(mem[MEM_ARM_TARGET])
+        self.t_catch = float(mem[MEM_T_CATCH]) if caught else None
+
+    def kernel(self) -> Kernel | None:
+        """The supervisor as one compiled kernel, when both its laws have stateless kernels (else ``None``)."""
+        sw, st = kernel_of(self.swing_up), kernel_of(self.stabiliser)
+        if sw is None or st is None or sw.restore is not None or st.restore is not None:
+            return None
+        prm = np.concatenate((self._switch_params(), [float(sw.params.size)], sw.params, st.params))
+        return Kernel(
+            supervisor_law(sw.law, st.law),
+            prm,
+            ("swing_up", "balance"),
+            restore=self._restore,
+            name=self.name,
+        )
 
     def reset(self) -> None:
         """Start in swing-up mode."""
         self.balancing = False
-        self.theta1d: float | None = None
-        self.t_catch: float | None = None
+        self.theta1d = None
+        self.theta0d = 0.0
+        self.t_catch = None
         self.swing_up.reset()
         self.stabiliser.reset()
 
@@ -166,25 +501,20 @@ class Supervisor(Controller):
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Arm torque [N m] from the swing-up or the stabiliser."""
         x = np.asarray(x, dtype=float)
-        if self.balancing:
-            assert self.theta1d is not None
-            if self.fallback is not None and abs(x[1] - self.theta1d) > self.fallback:
-                logger.info(
-                    "t = %.3f s: pendulum fell (%.3f rad off), back to swing-up", t, x[1] - self.theta1d
-                )
-                self.balancing = False
-                self.swing_up.reset()
-        if not self.balancing:
-            target = nearest_upright(float(x[1]))
-            if self._caught(float(x[1]) - target, float(x[3]), float(x[2])):
-                self.balancing = True
-                self.theta1d = target
-                self.t_catch = t
-                self.stabiliser.reset()
-                logger.info("t = %.3f s: caught at theta1d = %.4f rad", t, target)
+        before = self.theta1d
+        mem = self._memory()
+        event = supervise(self._switch_params(), mem, t, x[0], x[1], x[2], x[3])
+        self._restore(mem)
+        if event & 1:
+            logger.info("t = %.3f s: pendulum fell (%.3f rad off), back to swing-up", t, x[1] - before)
+            self.swing_up.reset()
+        if event & 2:
+            self.stabiliser.reset()
+            logger.info("t = %.3f s: caught at theta1d = %.4f rad", t, self.theta1d)
         if self.balancing:
             assert self.theta1d is not None
             z = x.copy()
+            z[0] -= self.theta0d
             z[1] -= self.theta1d
             return float(self.stabiliser(t, z))
         return float(self.swing_up(t, x))

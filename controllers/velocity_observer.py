@@ -54,8 +54,8 @@ _MIN_RESOLUTION = 1e-6  # [rad] measurement noise floor for exact angles
 def _two(owner: str, name: str, value: object, bound: str) -> tuple[float, float]:
     if not isinstance(value, (tuple, list)) or len(value) != 2:
         raise ControllerError(f"{owner} field '{name}' must be two numbers, got {value!r}")
-    return tuple(  # type: ignore[return-value]
-        require_number(f"{owner} field '{name}'", v, bound=bound, error=ControllerError)  # type: ignore[arg-type]
+    return tuple(  # type: ignore[return-value]  # the validated numbers, in order
+        require_number(f"{owner} field '{name}'", v, bound=bound, error=ControllerError)  # type: ignore[arg-type]  # require_number checks each element
         for v in value
     )
 
@@ -96,7 +96,7 @@ class ObserverConfig:
             raise ControllerError("ObserverConfig.for_rig needs a model loaded from a rig preset")
         res = tuple(2.0 * math.pi / c for c in rig.counts_per_rev) if quantise else (0.0, 0.0)
         kw.setdefault("saturation", rig.torque_limit)
-        return cls(resolution=res, **kw)  # type: ignore[arg-type]
+        return cls(resolution=res, **kw)  # type: ignore[arg-type]  # keyword values checked in __post_init__
 
 
 def _central(fn: Callable[[np.ndarray], float], s: np.ndarray, i: int) -> float:
@@ -176,7 +176,7 @@ class StateObserver:
     def _step(self, s: np.ndarray, u: float) -> np.ndarray:
         tau = u - self.friction_torque(s)
         h = self.ts
-        out = s.copy()
+        out: np.ndarray = s.copy()
         out[:4] = rk4_step(lambda y: self.model.dynamics(y, tau), s[:4], h)
         if self.friction is not None:
             out[4] = self.friction.z_step(float(s[4]), float(s[2]), h)
@@ -229,7 +229,8 @@ class StateObserver:
             self.s_hat = np.zeros(self.n)
             self.s_hat[:2] = y
             self.P = np.diag(np.concatenate((np.diag(self.R), np.full(2, 1e-2), np.full(self.n - 4, 1e-8))))
-            return self.s_hat[:4].copy()
+            first: np.ndarray = self.s_hat[:4].copy()
+            return first
         A = self.jacobian(self.s_hat, u)
         s = self._step(self.s_hat, u)
         P = A @ self.P @ A.T + self.Q
@@ -239,7 +240,8 @@ class StateObserver:
         P = P - K @ P[:2, :]
         self.P = 0.5 * (P + P.T)
         self.s_hat = s
-        return s[:4].copy()
+        out: np.ndarray = s[:4].copy()
+        return out
 
     def clip(self, u: float) -> float:
         """The torque the actuator applies for the command ``u`` [N m]."""

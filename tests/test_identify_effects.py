@@ -1,4 +1,4 @@
-"""Identification on simulated logs with effects the tool is not told about (issue 6).
+"""Identification on simulated logs with effects the tool is not told about (docs/identification.md).
 
 Every log: the textbook rig's encoders (1600 and 4000 counts/rev), 200 Hz, 12 s,
 a PD + multisine excitation about the hanging pendulum, and the true rig off the
@@ -109,7 +109,7 @@ def test_sim_rmse_falls(name: str) -> None:
 @pytest.mark.parametrize("name", list(CASES))
 def test_nothing_unexplained_after_fit(name: str) -> None:
     """After the fit the probe basis predicts less than 30 % of the held-out residual."""
-    assert _run(name)["residual"]["unexplained"] is False  # type: ignore[index]
+    assert _run(name)["residual"]["explained_by_probes_after"] < 0.3  # type: ignore[index, operator]
 
 
 def test_floor_below_one_percent() -> None:
@@ -208,8 +208,9 @@ def test_identifiability_listed() -> None:
 
 
 def test_report_fields() -> None:
-    """The report has the issue's fields, with the sample count and period of the log."""
-    report = _run("viscous_arm")  # the issue's field list: test_identify_cli::test_report_has_issue_fields
+    """The report has the documented fields (docs/identification.md), with the sample count and period of the log."""
+    # the full field list: test_identify_cli::test_report_has_every_documented_field
+    report = _run("viscous_arm")
     assert report["samples"] == 2401 and report["holdout"] == 0.3
     assert set(report["error_before"]) == {
         "torque_rmse_arm",

@@ -109,3 +109,85 @@ def test_rig_constructor_requires_name():
     kwargs["name"] = ""
     with pytest.raises(RigError, match="'name'"):
         Rig(**kwargs)
+
+
+def test_qube_is_voltage_driven_with_quansers_damping():
+    """The QUBE-Servo 2 preset: voltage drive at +-10 V, km = 0.042, Rm = 8.4, Dr = 1e-3, Dp = 5e-5, stall km V / Rm."""
+    rig = get_rig("qube_servo2")
+    assert rig.drive == "voltage" and rig.voltage_limit == 10.0
+    assert (rig.motor_km, rig.motor_r, rig.arm_damping, rig.pend_damping) == (0.042, 8.4, 1.0e-3, 5.0e-5)
+    assert rig.torque_limit == pytest.approx(0.042 * 10.0 / 8.4, rel=1e-15)
+    assert rig.motor_km**2 / rig.motor_r == pytest.approx(2.1e-4, rel=1e-12)  # the back-EMF damping
+    for name in ("arm_damping", "pend_damping", "drive", "torque_limit"):
+        assert rig.sources.get(name), name
+    # the arm's mr Lr^2 / 3 is a uniform-rod derivation, not a manual value
+    assert "derived (uniform rod" in rig.sources["arm_inertia"]
+    assert "qube3_rotpen_param.m" in rig.sources["arm_damping"] and "br = 1e-3" in rig.sources["arm_damping"]
+    assert "derived" in rig.sources["torque_limit"]
+
+
+def test_kasahara_limit_is_unknown_and_says_so():
+    """Kasahara names no motor: the preset has no torque limit and its source says the limit is unknown."""
+    rig = get_rig("kasahara")
+    assert math.isinf(rig.torque_limit) and rig.drive == "torque"
+    assert rig.sources["torque_limit"].startswith("unknown")
+
+
+@pytest.mark.parametrize(
+    ("rig", "field", "words"),
+    [
+        ("acosta", "arm_inertia", "uniform-rod assumption"),
+        ("acosta", "arm_com", "uniform-rod assumption"),
+        ("qube_servo2", "arm_com", "derived: uniform rod"),
+        ("qube_servo2", "pend_com", "derived: uniform rod"),
+        ("qube_servo2", "pend_inertia", "derived: uniform thin rod"),
+        ("qube_servo2", "ts", "not from a document"),
+        ("kasahara", "pend_com", "assumed"),
+        ("kasahara", "encoder_ppr", "assumed"),
+        ("acosta", "ts", "not printed"),
+    ],
+)
+def test_assumed_and_derived_values_say_so(rig, field, words):
+    """Each preset value that no document prints says how it was obtained (assumption, derivation)."""
+    assert words in get_rig(rig).sources[field]
+
+
+@pytest.mark.parametrize(("field", "value"), [("drive", "current"), ("arm_damping", -1e-3)])
+def test_bad_drive_or_damping_is_refused(field, value):
+    """An unknown drive or a negative arm damping raises RigError naming the field."""
+    with pytest.raises(RigError, match=field):
+        get_rig().replace(**{field: value})
+
+
+def test_voltage_drive_needs_a_motor():
+    """drive='voltage' without km, R or a finite voltage limit raises RigError naming 'drive'."""
+    with pytest.raises(RigError, match="'drive' is 'voltage'"):
+        get_rig("kasahara").replace(drive="voltage")
+
+
+def test_sources_are_read_only_and_survive_copies():
+    """``Rig.sources`` refuses mutation, presets share no mutable dict, and pickle/deepcopy/replace keep it equal."""
+    import copy
+    import pickle
+
+    given = {"arm_inertia": "a citation"}
+    rig = dataclasses.replace(get_rig("acosta"), sources=given)
+    given["arm_inertia"] = "changed after construction"
+    assert rig.sources["arm_inertia"] == "a citation"
+    with pytest.raises(TypeError):
+        rig.sources["arm_inertia"] = "x"  # type: ignore[index]  # the mutation under test
+    for preset in PRESETS.values():
+        with pytest.raises(TypeError):
+            preset.sources["ts"] = "x"  # type: ignore[index]  # the mutation under test
+    original = get_rig("qube_servo2")
+    for twin in (
+        pickle.loads(pickle.dumps(original)),
+        copy.deepcopy(original),
+        dataclasses.replace(original),
+    ):
+        assert twin == original and hash(twin) == hash(original)
+        assert dict(twin.sources) == dict(original.sources) and len(twin.sources) == len(original.sources) > 5
+        with pytest.raises(TypeError):
+            twin.sources["ts"] = "x"  # type: ignore[index]  # the mutation under test
+    with pytest.raises(RigError, match="'sources'"):
+        dataclasses.replace(original, sources=["not", "a", "mapping"])  # type: ignore[arg-type]  # bad input under test

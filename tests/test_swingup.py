@@ -12,7 +12,7 @@ from furuta_pin.controllers.swingup_astrom import AstromFurutaSwingUp
 from furuta_pin.controllers.swingup_speed_gradient import SpeedGradientSwingUp
 from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp, lyapunov_V
 from furuta_pin.errors import ControllerError
-from furuta_pin.model.closed_form.hernandez_guzman import Params
+from furuta_pin.model.closed_form.hernandez_guzman import TextbookParams
 from furuta_pin.sim.simulator import integrate_closed_loop
 
 
@@ -41,7 +41,7 @@ def test_printed_F_is_det_M_times_free_arm_acceleration(planar):
 
 def test_cpp_listing_energy_halves_the_cross_term():
     """The C++ listing's E differs from dq'M dq/2 + P by exactly -M12 dth0 dth1 / 2 (a typo in the listing)."""
-    p = Params.table_15_1()
+    p = TextbookParams.table_15_1()
     th0p, th1, th1p = 1.3, 2.2, -4.0
     st1, ct1 = math.sin(th1), math.cos(th1)
     l1c, L0c = p.l1**2, p.L0**2
@@ -57,7 +57,7 @@ def test_cpp_listing_energy_halves_the_cross_term():
 
 def test_cpp_det_d_is_det_M():
     """The C++ det_d is det M(q) (so (15.10)'s det(dM/dt) is a typo for det M)."""
-    p = Params.table_15_1()
+    p = TextbookParams.table_15_1()
     for th1 in (0.3, 1.2, 2.9):
         st1 = math.sin(th1)
         det_d = (p.I0 + p.m1 * p.l1**2 * st1**2) * (p.J1 + p.m1 * p.l1**2) + p.J1 * p.m1 * p.L0**2
@@ -84,15 +84,22 @@ def test_V_non_increasing_and_equals_minus_kd_integral(planar):
 
 
 def test_model_form_equals_printed_form_on_the_planar_model(planar):
-    """form='model' (Pinocchio E, F, det M) gives the printed closed form's torque on the planar model."""
+    """form='model' (Pinocchio E, F, det M) gives the printed closed form's torque on the planar model.
+
+    A state where the printed law refuses (ControllerError) is skipped, but at least 6 of the 8 must
+    be compared, so that a law refusing everywhere cannot pass.
+    """
     a = TextbookSwingUp.from_model(planar, form="printed")
     b = TextbookSwingUp.from_model(planar, form="model")
+    compared = 0
     for x in _states(8):
         try:
             ua = a.law(x)
         except ControllerError:
             continue
         assert b.law(x) == pytest.approx(ua, rel=1e-9)
+        compared += 1
+    assert compared >= 6, f"only {compared} of 8 states compared"
 
 
 def test_output_factor_scales_the_torque(planar):

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from furuta_pin.controllers.swingup_textbook import TextbookGains, lyapunov_V
-from furuta_pin.model.closed_form.hernandez_guzman import Params, homoclinic_velocity
+from furuta_pin.model.closed_form.hernandez_guzman import TextbookParams, homoclinic_velocity
 from furuta_pin.sim.log import SimLog
 
 __all__ = ["homoclinic_curve", "plot_run"]
@@ -27,7 +27,7 @@ __all__ = ["homoclinic_curve", "plot_run"]
 logger = logging.getLogger(__name__)
 
 
-def homoclinic_curve(p: Params, center: float, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
+def homoclinic_curve(p: TextbookParams, center: float, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
     """Points ``(theta_pend, dtheta_pend)`` of the closed homoclinic orbit around ``center`` [rad].
 
     The orbit joins the upright ``center - pi`` ... ``center + pi``: upper branch positive speed.
@@ -40,7 +40,7 @@ def homoclinic_curve(p: Params, center: float, n: int = 400) -> tuple[np.ndarray
 def plot_run(
     log: SimLog,
     path: str | Path,
-    params: Params | None = None,
+    params: TextbookParams | None = None,
     gains: TextbookGains | None = None,
     title: str | None = None,
 ) -> Path:
@@ -86,12 +86,12 @@ def plot_run(
         ax.plot(log.x[balance, 1], log.x[balance, 3], lw=0.8, label="balance")
     if params is not None:
         lo, hi = float(np.min(log.x[:, 1])), float(np.max(log.x[:, 1]))
-        centers = np.arange(
+        turns = range(
             math.floor((lo - math.pi) / (2 * math.pi)), math.ceil((hi + math.pi) / (2 * math.pi)) + 1
         )
         centers = [
             math.pi + 2 * math.pi * c
-            for c in centers
+            for c in turns
             if lo - math.pi <= math.pi + 2 * math.pi * c <= hi + math.pi
         ]
         for i, c in enumerate(centers[:12]):

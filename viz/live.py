@@ -31,7 +31,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -45,6 +45,7 @@ __all__ = [
     "MeshcatConnectionError",
     "MeshcatServer",
     "frame_schedule",
+    "hold",
     "probe_server",
     "stream",
 ]
@@ -78,7 +79,7 @@ class MeshcatServer:
         env = dict(os.environ)
         # meshcat's own launcher does the same, so that the child finds meshcat even when
         # it was put on sys.path by hand.
-        site = str(Path(import_meshcat().__file__).resolve().parent.parent)
+        site = str(Path(cast(str, import_meshcat().__file__)).resolve().parent.parent)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (site, env.get("PYTHONPATH", "")) if p)
         self._proc: subprocess.Popen[bytes] | None = subprocess.Popen(
             [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
@@ -194,7 +195,7 @@ def probe_server(zmq_url: str, timeout: float = 5.0) -> str:
         )
     import zmq  # a dependency of meshcat
 
-    sock = zmq.Context.instance().socket(zmq.REQ)
+    sock: zmq.Socket[bytes] = zmq.Context.instance().socket(zmq.REQ)
     sock.setsockopt(zmq.LINGER, 0)
     try:
         sock.connect(zmq_url)
@@ -209,6 +210,25 @@ def probe_server(zmq_url: str, timeout: float = 5.0) -> str:
         raise MeshcatConnectionError(f"cannot reach a meshcat server at {zmq_url}: {exc}") from None
     finally:
         sock.close(linger=0)
+
+
+def _closing_window(zmq_url: str) -> Any:
+    """meshcat's ``ViewerWindow`` on ``zmq_url`` that closes each REQ socket it replaces.
+
+    Given a URL, meshcat's window connects, asks the server its web URL, and connects again,
+    dropping the first socket unclosed (a ``ResourceWarning`` when it is collected); this one
+    closes it, so that :meth:`LiveView.close` leaves no socket open.
+    """
+    from meshcat.visualizer import ViewerWindow
+
+    class _ClosingWindow(ViewerWindow):  # type: ignore[misc]  # meshcat is untyped
+        def connect_zmq(self) -> None:
+            previous = getattr(self, "zmq_socket", None)
+            super().connect_zmq()
+            if previous is not None:
+                previous.close(linger=0)
+
+    return _ClosingWindow(zmq_url=zmq_url, start_server=False, server_args=[])
 
 
 class LiveView:
@@ -234,7 +254,7 @@ class LiveView:
         try:
             probe_server(zmq_url, timeout)
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL itself
-                self.viewer = mc.Visualizer(zmq_url=zmq_url)
+                self.viewer = mc.Visualizer(window=_closing_window(zmq_url))
         except BaseException:
             self.close()
             raise
@@ -267,7 +287,8 @@ def frame_schedule(times: np.ndarray, speed: float) -> np.ndarray:
     if not (math.isfinite(speed) and speed > 0.0):
         raise ValueError(f"speed must be a positive number, got {speed}")
     times = np.asarray(times, dtype=float)
-    return (times - times[0]) / speed
+    out: np.ndarray = (times - times[0]) / speed
+    return out
 
 
 @contextlib.contextmanager
@@ -372,3 +393,57 @@ def stream(
         finally:
             if own:
                 view.close()
+
+
+def hold(
+    view: LiveView,
+    replay: Callable[[], object],
+    *,
+    timeout: float | None = None,
+    stdin: Any = None,
+    poll: float = 0.25,
+    clock: Callable[[], float] = time.monotonic,
+) -> str:
+    """Keep a view and its server up after a run, replaying on request, until told to stop.
+
+    A line on ``stdin`` (Enter, when it is a terminal) draws the run again; the hold ends
+    after ``timeout`` seconds, when the server exits, or with Ctrl-C / SIGTERM (raised to
+    the caller as ``KeyboardInterrupt`` / ``SystemExit``). A ``stdin`` that is no terminal
+    is not read (a pipe at its end would end nothing), so then only the timeout or a
+    signal ends the hold.
+
+    Args:
+        view: the open view.
+        replay: draws the run again.
+        timeout: how long to stay up [s]; None: until a signal.
+        stdin: where replay requests come from (default ``sys.stdin``).
+        poll: how often the server and the clock are checked [s].
+        clock: wall clock [s] (for tests).
+
+    Returns:
+        Why the hold ended: ``"timeout"`` or ``"server exited"``.
+    """
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0.0):
+        raise ValueError(f"timeout must be a positive number of seconds or None, got {timeout}")
+    stdin = sys.stdin if stdin is None else stdin
+    try:
+        fd = stdin.fileno() if stdin.isatty() else None
+    except (AttributeError, OSError, ValueError):
+        fd = None
+    deadline = None if timeout is None else clock() + timeout
+    with _sigterm_as_exit():
+        while True:
+            if view.server is not None and not view.server.running:
+                return "server exited"
+            wait = poll if deadline is None else min(poll, deadline - clock())
+            if wait <= 0.0:
+                return "timeout"
+            if fd is None:
+                time.sleep(wait)
+                continue
+            ready, _, _ = select.select([fd], [], [], wait)
+            if ready:
+                if not stdin.readline():  # end of input: stop reading it
+                    fd = None
+                    continue
+                replay()

@@ -126,7 +126,7 @@ class Trajectory:
 
     def state_at(self, time: float) -> np.ndarray:
         """The state at ``time`` [s], linear between samples, clamped to the run."""
-        angles = self._angles  # type: ignore[attr-defined]
+        angles = self._angles  # type: ignore[attr-defined]  # set in __post_init__
         q = [float(np.interp(time, self.t, angles[:, j])) for j in range(2)]
         v = [float(np.interp(time, self.t, self.x[:, j])) for j in (2, 3)]
         return np.array(q + v)
@@ -149,7 +149,8 @@ class Trajectory:
         times = self.t[0] + np.arange(n) / fps
         if times[-1] < self.t[-1] - 1e-12:
             times = np.append(times, self.t[-1])
-        return times
+        out: np.ndarray = times
+        return out
 
     def samples(self, times: Sequence[float] | np.ndarray) -> list[Sample]:
         """The instants at the given times."""

@@ -29,8 +29,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Literal, cast
 
 from furuta_pin.errors import RigError
 from furuta_pin.validate import require_number
@@ -41,6 +43,7 @@ if TYPE_CHECKING:
 __all__ = ["Rig", "PRESETS", "DEFAULT_RIG", "get_rig", "preset_names"]
 
 InertiaModel = Literal["physical", "planar"]
+Drive = Literal["torque", "voltage"]
 
 
 def _positive(name: str, value: float) -> None:
@@ -56,7 +59,9 @@ class Rig:
     """Physical parameters of a Furuta pendulum.
 
     Attributes are SI. ``sources`` maps a field name to the citation of its
-    value, so that a reader can trace every number.
+    value, so that a reader can trace every number; it is read-only (a
+    :class:`types.MappingProxyType` over a private copy of the mapping given), so
+    no rig, preset or caller can change another's citations.
     """
 
     name: str
@@ -80,9 +85,16 @@ class Rig:
     motor_l: float = 0.0  # [H] armature inductance
     arm_friction: LuGreParams | CoulombViscous | StribeckStatic | None = None  # arm joint law
     pend_damping: float = 0.0  # [N m s/rad] viscous damping of the pendulum bearing (2.27)
-    sources: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
+    arm_damping: float = 0.0  # [N m s/rad] viscous damping of the arm bearing (without back-EMF)
+    drive: Drive = "torque"  # what the controller commands: arm torque, or the motor voltage
+    sources: Mapping[str, str] = field(default_factory=dict, compare=False, hash=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.sources, Mapping):
+            raise RigError(
+                f"Rig field 'sources' must be a mapping of field name to citation, got {self.sources!r}"
+            )
+        object.__setattr__(self, "sources", MappingProxyType(dict(self.sources)))
         if not isinstance(self.name, str) or not self.name:
             raise RigError("Rig field 'name' must be a non-empty string")
         for name in (
@@ -96,14 +108,21 @@ class Rig:
         ):
             _positive(name, getattr(self, name))
         for name in ("torque_limit", "voltage_limit"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and value > 0.0 and not math.isnan(value)):
-                raise RigError(f"Rig field '{name}' must be > 0 (math.inf for none), got {value!r}")
-        for name in ("arm_mass", "arm_com", "motor_km", "motor_r", "motor_l", "pend_damping"):
+            require_number(f"Rig field '{name}'", getattr(self, name), allow_inf=True)
+        for name in ("arm_mass", "arm_com", "motor_km", "motor_r", "motor_l", "pend_damping", "arm_damping"):
             _non_negative(name, getattr(self, name))
         if self.pend_com > self.pend_length:
             raise RigError(
                 f"Rig field 'pend_com' ({self.pend_com}) must not exceed 'pend_length' ({self.pend_length})"
+            )
+        if self.drive not in ("torque", "voltage"):
+            raise RigError(f"Rig field 'drive' must be 'torque' or 'voltage', got {self.drive!r}")
+        if self.drive == "voltage" and not (
+            self.motor_km > 0 and self.motor_r > 0 and math.isfinite(self.voltage_limit)
+        ):
+            raise RigError(
+                "Rig field 'drive' is 'voltage': 'motor_km' and 'motor_r' must be > 0 and "
+                "'voltage_limit' finite"
             )
         if self.inertia_model not in ("physical", "planar"):
             raise RigError(
@@ -123,6 +142,18 @@ class Rig:
                 f"Rig field 'arm_inertia' ({self.arm_inertia:g}) is smaller than "
                 f"arm_mass * arm_com^2 ({self.arm_mass * self.arm_com**2:g} kg m^2)"
             )
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The fields for pickle and :func:`copy.deepcopy`, ``sources`` as a plain dict (a proxy does not pickle)."""
+        state = dict(self.__dict__)
+        state["sources"] = dict(self.sources)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Restore the fields of :meth:`__getstate__`, ``sources`` read-only again."""
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "sources", MappingProxyType(dict(self.sources)))
 
     # ------------------------------------------------------------------ derived
     @property
@@ -158,17 +189,18 @@ class Rig:
 
     def replace(self, **changes: object) -> Rig:
         """A copy with some fields changed (validated again)."""
-        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]  # changes are Rig fields, checked by __post_init__
 
 
 def _triple(name: str, value: object) -> tuple[float, float, float]:
     try:
-        items = tuple(float(v) for v in value)  # type: ignore[union-attr]
+        items = tuple(float(v) for v in cast("Iterable[Any]", value))  # not iterable: TypeError
     except (TypeError, ValueError):
         raise RigError(f"Rig field '{name}' must be three numbers (Jxx, Jyy, Jzz)") from None
     if len(items) != 3:
         raise RigError(f"Rig field '{name}' must be three numbers (Jxx, Jyy, Jzz), got {len(items)}")
-    return items  # type: ignore[return-value]
+    jxx, jyy, jzz = items
+    return jxx, jyy, jzz
 
 
 def _check_principal(name: str, moments: tuple[float, float, float]) -> None:
@@ -254,20 +286,21 @@ def _acosta() -> Rig:
         arm_friction=acosta_table2_lugre(),
         pend_damping=ACOSTA_CP,
         sources={
-            "arm_inertia": "Acosta Table 1: motor inertia 0.0012 + arm (mass 0.2869, length 0.235) as a rod about its end",
+            "arm_inertia": "Acosta Table 1 motor inertia 0.0012 plus the arm (Table 1 mass 0.2869, length 0.235) "
+            "as a uniform rod about its end, m r^2 / 3 (a uniform-rod assumption; Table 1 gives no arm inertia)",
             "arm_length": "Acosta Table 1, length of the arm r",
             "arm_mass": "Acosta Table 1, mass of the arm",
-            "arm_com": "uniform arm of length r",
+            "arm_com": "uniform-rod assumption, r / 2",
             "pend_mass": "Acosta Table 1, mass of the pendulum",
             "pend_com": "Acosta (2.1)-(2.5): linear mass distribution over 2l, COM at l; Table 1 length 0.14 read as 2l",
             "pend_length": "Acosta Table 1, length of the pendulum (2l)",
             "pend_inertia": "uniform thin rod of length 2l: J_com = m (2l)^2 / 12 about x and y, 0 about the rod",
-            "ts": "Acosta Appendix A: dSPACE DS1102, minimal sample time 1 ms",
+            "ts": "Acosta Appendix A: dSPACE DS1102, minimal sample time 1 ms (the period used is not printed)",
             "encoder_ppr": "Acosta Appendix A: 2000 (pendulum) and 1024 (arm) pulses per revolution",
             "quadrature": "Acosta Appendix A states pulses per revolution, no decoding factor",
             "torque_limit": "Acosta Appendix A: DC motor maximum torque 15 N m",
             "arm_friction": "Acosta Table 2 LuGre, per-K entries times K = 7.4 N m/V (docs/friction.md)",
-            "pend_damping": "Acosta (2.27), c_p = 2.26e-5",
+            "pend_damping": "Acosta section 2.3: the law (2.27); the value 2.26e-5 N m s/rad of the bearing's c_p is the one the text states after it",
         },
     )
 
@@ -300,6 +333,9 @@ def _kasahara() -> Rig:
             "pend_inertia": "Kasahara section 4, I_p = 1.76e-4 about the COM; slender body (Jyy = Jxx, Jzz = 0)",
             "ts": "Kasahara section 3.2, T = 0.005 s",
             "encoder_ppr": "not printed; 1024 assumed",
+            "quadrature": "not printed; x4 assumed",
+            "torque_limit": "unknown: the paper names no motor (section 4 lists only the rotor's mass "
+            "m_mot = 1.09e-2 kg and refers the other parts to a thesis, ref. [2]); no limit (math.inf)",
         },
     )
 
@@ -308,6 +344,13 @@ def _qube_servo2() -> Rig:
     mr, Lr, mp, Lp = 0.095, 0.085, 0.024, 0.129
     j_motor, j_hub = 4.0e-6, 0.6e-6
     jp_com = mp * Lp**2 / 12.0
+    km, rm, v_max = 0.042, 8.4, 10.0
+    damping = (
+        "br = 1e-3 (arm) and bp = 5e-5 (pendulum) N m s/rad of Quanser's qube3_rotpen_param.m "
+        "(Quanser teaching repository, 6_teaching/1_Controls/Qube_Servo_3/sp6_pendulum_control/"
+        "1b_lqr_control/digital_twin/matlab/; commented 'damping tuned heuristically to match "
+        "QUBE-Sero 2 response'; docs/peers.md)"
+    )
     return Rig(
         name="qube_servo2",
         arm_inertia=j_motor + j_hub + mr * Lr**2 / 3.0,
@@ -322,26 +365,34 @@ def _qube_servo2() -> Rig:
         ts=0.002,
         encoder_ppr=(512, 512),
         quadrature=4,
-        torque_limit=0.042 * 10.0 / 8.4,
-        voltage_limit=10.0,
-        motor_km=0.042,
-        motor_r=8.4,
+        torque_limit=km * v_max / rm,
+        voltage_limit=v_max,
+        motor_km=km,
+        motor_r=rm,
         motor_l=1.16e-3,
+        arm_damping=1.0e-3,
+        pend_damping=5.0e-5,
+        drive="voltage",
         sources={
-            "arm_inertia": "QUBE-Servo 2 User Manual, system parameters: rotor Jm = 4.0e-6, hub Jh = 0.6e-6, arm mr Lr^2/3 (rod pivoted at its end)",
+            "arm_inertia": "QUBE-Servo 2 User Manual, system parameters: rotor Jm = 4.0e-6, hub Jh = 0.6e-6; arm mr Lr^2/3 is derived (uniform rod pivoted at its end, the assumption Quanser's qube3_rotpen_param.m also makes: Jr = mr r^2/3); the manual gives only mr and Lr",
             "arm_length": "QUBE-Servo 2 User Manual: rotary arm length Lr = 0.085 m",
             "arm_mass": "QUBE-Servo 2 User Manual: rotary arm mass mr = 0.095 kg",
             "pend_mass": "QUBE-Servo 2 User Manual: pendulum mass mp = 0.024 kg",
             "pend_length": "QUBE-Servo 2 User Manual: pendulum length Lp = 0.129 m",
-            "pend_com": "uniform rod, Lp / 2",
-            "pend_inertia": "uniform thin rod, mp Lp^2 / 12 about its COM",
+            "pend_com": "derived: uniform rod, Lp / 2 (Quanser's qube3_rotpen_param.m: l = Lp/2)",
+            "pend_inertia": "derived: uniform thin rod, mp Lp^2/12 about its COM (Quanser's qube3_rotpen_param.m: Jp = mp Lp^2/3 about the pivot); Jzz = 0 by the slender-body assumption",
             "encoder_ppr": "QUBE-Servo 2 User Manual: 2048 counts/rev in quadrature (512 lines)",
-            "torque_limit": "stall torque km Vmax / Rm with Vmax = 10 V",
+            "torque_limit": "derived: stall torque km Vmax / Rm = 0.042 x 10 / 8.4 = 0.05 N m (at rest; "
+            "the back-EMF lowers it by km^2 w / Rm when the arm turns)",
             "voltage_limit": "QUBE-Servo 2 User Manual: amplifier +-10 V",
             "motor_km": "QUBE-Servo 2 User Manual: kt = km = 0.042",
             "motor_r": "QUBE-Servo 2 User Manual: Rm = 8.4 Ohm",
             "motor_l": "QUBE-Servo 2 User Manual: Lm = 1.16 mH",
-            "ts": "a 500 Hz loop, the usual QUARC rate for this module",
+            "arm_damping": damping + "; the back-EMF km^2 / Rm = 2.1e-4 comes from the motor model on top",
+            "pend_damping": damping,
+            "drive": "QUBE-Servo 2 User Manual: the amplifier is commanded in volts (+-10 V)",
+            "ts": "not from a document: a 500 Hz loop is assumed",
+            "arm_com": "derived: uniform rod, Lr / 2 (not in the manual)",
         },
     )
 

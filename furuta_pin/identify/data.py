@@ -8,7 +8,9 @@ The log is CSV with a header row. Required columns:
   until ``t[k+1]`` (zero-order hold).
 
 Optional columns: ``voltage`` [V], ``current`` [A], ``dtheta_arm`` and ``dtheta_pend``
-[rad/s] (measured velocities). Any other column is ignored and listed in the report.
+[rad/s] (measured velocities), ``segment`` [-] (a label per row: each run of equal labels
+is a separate recording, and time need only increase within it; see
+:mod:`.segments`). Any other column is ignored and listed in the report.
 Lines starting with ``#`` before the header are comments.
 
 :func:`read_log` never modifies the file. Every rejection raises
@@ -18,7 +20,6 @@ column and the data row (row 1 is the first line after the header).
 
 from __future__ import annotations
 
-import csv
 import logging
 import math
 from collections.abc import Iterable
@@ -28,9 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from furuta_pin.errors import DataError
+from furuta_pin.files import DEFAULT_MAX_BYTES
+from furuta_pin.table import read_table, write_table
 
 __all__ = [
-    "MIN_DURATION",
     "MIN_SAMPLES",
     "OPTIONAL",
     "REQUIRED",
@@ -44,12 +46,11 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 REQUIRED: tuple[str, ...] = ("t", "theta_arm", "theta_pend", "tau")
-OPTIONAL: tuple[str, ...] = ("voltage", "current", "dtheta_arm", "dtheta_pend")
-MIN_DURATION = 5.0  # [s]
-MIN_SAMPLES = 500  # [-]
-DURATION_RTOL = 1e-9  # [-] relative rounding allowed on N * ts against MIN_DURATION (float grids)
+OPTIONAL: tuple[str, ...] = ("voltage", "current", "dtheta_arm", "dtheta_pend", "segment")
+MIN_SAMPLES = 5  # [-] the rates' 5-point difference (how long a log must be: .segments)
 UNIFORM_TOL = 0.01  # [-] largest relative deviation of a sample interval from the median
 DEGREE_RANGE = 100.0  # [rad] an angle range above this looks like degrees
+MAX_MAGNITUDE = 1e100  # [SI] beyond this a value is no measurement: its square overflows the fits
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,7 @@ class MeasuredLog:
         current: motor current [A], or None.
         dtheta_arm: measured arm rate [rad/s], or None.
         dtheta_pend: measured pendulum rate [rad/s], or None.
+        segment: a recording label per sample (each run of equal labels is one recording), or None.
         ignored_columns: columns of the file that were not used.
         source: where the log came from (a path or a label).
         multi_turn: the angles are radians of a rig that turned more than 100 rad, so the
@@ -82,6 +84,7 @@ class MeasuredLog:
     current: np.ndarray | None = None  # [A]
     dtheta_arm: np.ndarray | None = None  # [rad/s]
     dtheta_pend: np.ndarray | None = None  # [rad/s]
+    segment: np.ndarray | None = None  # [-]
     ignored_columns: tuple[str, ...] = field(default=())
     source: str = "<memory>"
     multi_turn: bool = False
@@ -135,22 +138,14 @@ def covered_duration(t: np.ndarray) -> float:
     return float(t.size * np.median(np.diff(t)))
 
 
-def _below(value: float, limit: float) -> str:
-    """``value`` to 6 significant digits, more if needed to print below ``limit`` (4.999 s, never "5 s")."""
-    for digits in range(6, 17):
-        text = f"{value:.{digits}g}"
-        if float(text) < limit:
-            return text
-    return repr(value)
-
-
 def validate(log: MeasuredLog) -> None:
     """Check a log; raise :class:`DataError` naming the column and row of the first problem.
 
-    Checks: equal lengths, finite values, at least :data:`MIN_SAMPLES` samples covering
-    :data:`MIN_DURATION` seconds (``N * ts``, :func:`covered_duration`; the rule of
-    issue 6, "fewer than 5 s or 500 samples", counts samples under the zero-order hold), strictly increasing time uniform within 1 %, and angles
-    in radians (no jump above pi between samples, range at most 100 unless ``multi_turn``).
+    Checks: equal lengths, finite values of magnitude at most :data:`MAX_MAGNITUDE`, at least
+    :data:`MIN_SAMPLES` samples, strictly increasing time (within each segment) uniform within
+    1 %, and angles in radians (no jump above pi between samples, range at most 100 unless
+    ``multi_turn``). How long a log must be depends on the filter and the parameters:
+    :func:`.segments.check_length`.
     """
     src = log.source
     n = log.t.size
@@ -162,19 +157,25 @@ def validate(log: MeasuredLog) -> None:
             raise DataError(
                 f"{src}: column '{name}' row {bad[0] + 1}: expected a finite number, got {value[bad[0]]}"
             )
+        big = np.flatnonzero(np.abs(value) > MAX_MAGNITUDE)
+        if big.size:
+            raise DataError(
+                f"{src}: column '{name}' row {big[0] + 1}: {value[big[0]]:g} is beyond {MAX_MAGNITUDE:g}; "
+                "expected a measured value in SI units"
+            )
     if n < MIN_SAMPLES:
         raise DataError(f"{src}: {n} samples; expected at least {MIN_SAMPLES}")
     dt = np.diff(log.t)
+    if log.segment is not None:
+        # time restarts at a segment boundary; the length rule is the identification's (.segments)
+        dt = np.where(
+            np.diff(log.segment) != 0, np.median(dt[np.diff(log.segment) == 0]) if n > 2 else 1.0, dt
+        )
     nonpos = np.flatnonzero(dt <= 0)
     if nonpos.size:
         k = int(nonpos[0]) + 2
         raise DataError(
             f"{src}: column 't' row {k}: time does not increase (t = {log.t[k - 1]:g} s after {log.t[k - 2]:g} s)"
-        )
-    duration = covered_duration(log.t)
-    if duration < MIN_DURATION * (1.0 - DURATION_RTOL):
-        raise DataError(
-            f"{src}: the log lasts {_below(duration, MIN_DURATION)} s; expected at least {MIN_DURATION:g} s"
         )
     med = float(np.median(dt))
     dev = np.abs(dt - med) / med
@@ -187,7 +188,10 @@ def validate(log: MeasuredLog) -> None:
         )
     for name in ("theta_arm", "theta_pend"):
         value = getattr(log, name)
-        jumps = np.flatnonzero(np.abs(np.diff(value)) > math.pi)
+        step = np.abs(np.diff(value))
+        if log.segment is not None:
+            step[np.diff(log.segment) != 0] = 0.0  # a new recording may start anywhere
+        jumps = np.flatnonzero(step > math.pi)
         if jumps.size:
             k = int(jumps[0]) + 2
             raise DataError(
@@ -202,59 +206,33 @@ def validate(log: MeasuredLog) -> None:
             )
 
 
-def read_log(path: str | Path, multi_turn: bool = False) -> MeasuredLog:
-    """Read and validate the canonical CSV log (the file is only read).
+def read_log(
+    path: str | Path, multi_turn: bool = False, *, max_bytes: int = DEFAULT_MAX_BYTES, lift: str = "max_bytes"
+) -> MeasuredLog:
+    """Read and validate the canonical CSV log with :func:`furuta_pin.table.read_table` (the file is only read).
 
     Args:
-        path: the CSV file.
+        path: the CSV file (a regular file of at most ``max_bytes`` bytes).
         multi_turn: skip the range test for degrees (see :class:`MeasuredLog`).
+        max_bytes: the size cap [bytes].
+        lift: how the caller raises the cap (named in the message).
 
     Raises:
         DataError: unreadable file, missing column, a non-numeric or NaN value, or any
             check of :func:`validate`; the message names the file, column and row.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: cannot read the log ({exc.__class__.__name__}: {exc})") from None
-    lines = [line for line in text.splitlines() if not line.startswith("#")]
-    rows = list(csv.reader(lines))
-    if not rows:
-        raise DataError(f"{path}: empty file; expected a header with the columns {', '.join(REQUIRED)}")
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in REQUIRED if c not in header]
-    if missing:
-        raise DataError(
-            f"{path}: missing column(s) {', '.join(missing)}; expected a header with {', '.join(REQUIRED)}"
-        )
-    if len(set(header)) != len(header):
-        dup = sorted({h for h in header if header.count(h) > 1})
-        raise DataError(f"{path}: duplicate column(s) {', '.join(dup)} in the header")
-    used = [c for c in (*REQUIRED, *OPTIONAL) if c in header]
-    ignored = tuple(h for h in header if h not in used)
-    idx = {name: header.index(name) for name in used}
-    data = [r for r in rows[1:] if any(cell.strip() for cell in r)]
-    cols = {name: np.empty(len(data)) for name in used}
-    for k, row in enumerate(data, start=1):
-        if len(row) != len(header):
-            raise DataError(
-                f"{path}: row {k} has {len(row)} fields; expected {len(header)} ({', '.join(header)})"
-            )
-        for name in used:
-            cell = row[idx[name]]
-            try:
-                value = float(cell)
-            except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
-                raise DataError(
-                    f"{path}: column '{name}' row {k}: expected a finite number, got {cell.strip()!r}"
-                )
-            cols[name][k - 1] = value
+    table = read_table(
+        path,
+        max_bytes=max_bytes,
+        lift=lift,
+        required=REQUIRED,
+        numeric=(*REQUIRED, *OPTIONAL),
+        expected=f"a measured log with the columns {', '.join(REQUIRED)}",
+    )
+    ignored = tuple(h for h in table.header if h not in table.numbers)
     if ignored:
         logger.info("%s: ignoring column(s) %s", path, ", ".join(ignored))
-    return MeasuredLog(**cols, ignored_columns=ignored, source=str(path), multi_turn=multi_turn)  # type: ignore[arg-type]
+    return MeasuredLog(**table.numbers, ignored_columns=ignored, source=str(path), multi_turn=multi_turn)
 
 
 def write_columns(
@@ -272,16 +250,9 @@ def write_columns(
     Raises:
         OSError: the file cannot be written.
     """
-    path = Path(path)
     names = [c for c in (*REQUIRED, *OPTIONAL) if c in columns]
-    stacked = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        for key, value in comments:
-            fh.write(f"# {key}={value}\n")
-        writer = csv.writer(fh)
-        writer.writerow(names)
-        writer.writerows([f"{row[0]:.9g}", *(f"{v:.10g}" for v in row[1:])] for row in stacked)
-    return path
+    ordered = {n: np.asarray(columns[n], dtype=float) for n in names}
+    return write_table(path, ordered, formats={"t": ".9g"}, comments=comments)
 
 
 def write_log(log: MeasuredLog, path: str | Path, comments: dict[str, str] | None = None) -> Path:

@@ -13,8 +13,8 @@ and ``||r||^2`` is minimised with:
 * the inertia scale ``s`` (pendulum gravity moment relative to the URDF's) held at 1
   while a torque gain is active; otherwise free within ``[1 / (1 + tol), 1 + tol]``
   (``tol = scale_tolerance``, the URDF's uncertainty). A fit that wants it outside is
-  held at the bound: a larger scale change is a torque gain (the same motion, issue
-  step 4), which the selection tests on held-out data like any effect. Except when
+  held at the bound: a larger scale change is a torque gain (the same motion; step 4
+  of the identification method), which the selection tests on held-out data like any effect. Except when
   the wanted scale is at or below :data:`UNFIXED_SCALE`: the log's command does not
   fix the scale (with little torque the equations are homogeneous in the inertias,
   and least squares shrink them towards the trivial solution 0), so the scale is held
@@ -161,7 +161,8 @@ def _null_space(C: np.ndarray, n: int) -> np.ndarray:
         return np.eye(n)
     _, s, vt = np.linalg.svd(C)
     rank = int(np.sum(s > 1e-12 * max(s.max(), 1e-300)))
-    return vt[rank:].T
+    out: np.ndarray = vt[rank:].T
+    return out
 
 
 def _params_se(active: Active, c: np.ndarray, cov: np.ndarray) -> dict[str, float]:
@@ -251,7 +252,10 @@ class Fitter:
     # ----------------------------------------------------------------- designs
     def design(self, active: Active) -> Design:
         """The (unfiltered) design of an effect at its settings (least-recently-used cache)."""
-        return self._lru(("design", active.key()), lambda: active.effect.design(self.ctx, active.settings))
+        d: Design = self._lru(
+            ("design", active.key()), lambda: active.effect.design(self.ctx, active.settings)
+        )
+        return d
 
     def _lru(self, key: object, make: Callable[[], Any]) -> Any:
         """``make()`` cached under ``key``, keeping the :data:`DESIGN_CACHE` most recent designs and rows.
@@ -330,6 +334,22 @@ class Fitter:
             params_se=params_se,
         )
 
+    def evaluate(self, active: list[Active], coeffs: list[np.ndarray]) -> FitResult:
+        """The residuals of ``active`` with the given coefficients and the URDF's inertias; nothing fitted.
+
+        How a saved model is checked on another log (``--validate``).
+        """
+        react = self._reaction(active)
+        rkey = None if react is None else react.tobytes()
+        c = np.concatenate(coeffs) if coeffs else np.zeros(0)
+        res = {}
+        for seg in ("train", "holdout"):
+            _, Ae, y = self._rows(active, react, rkey, seg)
+            res[seg] = (y - Ae @ c).reshape(-1, 2)
+        params = [a.effect.params(ci, a.settings) for a, ci in zip(active, coeffs)]
+        beta = self.ctx.bp.nominal.copy()
+        return FitResult(list(active), beta, list(coeffs), params, res["train"], res["holdout"], 1.0, [], 1.0)
+
     def _rows(
         self, active: list[Active], react: np.ndarray | None, rkey: bytes | None, seg: str
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -364,7 +384,7 @@ class Fitter:
         y = y.copy()  # type: ignore[union-attr]
         parts = []
         for a in active:
-            E, o = self._lru(("rows", a.key(), rkey, seg), lambda a=a: self._effect_rows(a, react, seg))
+            E, o = self._lru(("rows", a.key(), rkey, seg), lambda a=a: self._effect_rows(a, react, seg))  # type: ignore[misc]  # a lambda with a default binding the loop variable
             parts.append(E)
             if o is not None:
                 y = y + o
@@ -390,8 +410,8 @@ class Fitter:
 
     def _reaction(self, active: list[Active]) -> np.ndarray | None:
         idx = [a.effect.reaction_intervals(self.ctx) for a in active]
-        idx = [i for i in idx if i is not None]
-        return np.unique(np.concatenate(idx)) if idx else None
+        found: list[np.ndarray] = [i for i in idx if i is not None]
+        return np.unique(np.concatenate(found)) if found else None
 
     def _stuck_regressor(self, react: np.ndarray, rkey: bytes | None) -> np.ndarray:
         """Interval regressor of the base parameters with the arm's rate zero at the stuck samples, (n, 2, nb)."""

@@ -22,6 +22,18 @@ __all__ = ["write_plots"]
 logger = logging.getLogger(__name__)
 
 
+#: What each effect's feature (:meth:`Effect.feature`) is, with its unit, for the axis labels.
+FEATURE_LABELS: dict[str, str] = {
+    "arm_spring": "arm angle [rad]",
+    "base_tilt": "arm angle [rad]",
+    "input_delay": "command rate [N m/s]",
+    "motor_electrical": "command rate [N m/s]",
+    "pendulum_offset": "pendulum angle [rad]",
+    "torque_gain": "command [N m]",
+    "viscous_pendulum": "pendulum rate [rad/s]",
+}
+
+
 def write_plots(ident: Identification, directory: str | Path) -> list[Path]:
     """Write the four figures into ``directory`` (created); returns their paths."""
     import matplotlib
@@ -31,7 +43,7 @@ def write_plots(ident: Identification, directory: str | Path) -> list[Path]:
 
     out_dir = Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
-    prep = ident.prep
+    prep = ident.prepared
     idx = prep.kept("holdout")
     t = prep.log.t[idx]
     before, after = ident.nominal.residual_holdout, ident.final.residual_holdout
@@ -63,14 +75,20 @@ def write_plots(ident: Identification, directory: str | Path) -> list[Path]:
 
     from furuta_pin.identify.effects import registry
 
-    effects = [e for e in registry().values() if e.available(ident.ctx)]
+    effects = [e for e in registry().values() if e.available(ident.context)]
     fig, axes = plt.subplots(len(effects), 2, figsize=(9, 2.0 * len(effects)), squeeze=False)
     for i, eff in enumerate(effects):
-        f = eff.feature(ident.ctx)[idx]
+        f = eff.feature(ident.context)[idx]
         for j in range(2):
-            axes[i, j].plot(f, before[:, j], ".", ms=1.5)
-            axes[i, j].plot(f, after[:, j], ".", ms=1.5)
-            axes[i, j].set_title(f"{eff.name}: {'arm' if j == 0 else 'pendulum'}", fontsize=8)
+            ax = axes[i, j]
+            ax.plot(f, before[:, j], ".", ms=1.5, label="before (URDF)")
+            ax.plot(f, after[:, j], ".", ms=1.5, label="after (final model)")
+            ax.set_title(f"{eff.name}: {'arm' if j == 0 else 'pendulum'}", fontsize=8)
+            ax.set_xlabel(FEATURE_LABELS.get(eff.name, "arm velocity [rad/s]"), fontsize=7)
+            ax.set_ylabel(f"{'arm' if j == 0 else 'pendulum'} residual [N m]", fontsize=7)
+            ax.tick_params(labelsize=6)
+            if i == 0 and j == 0:
+                ax.legend(fontsize=6, markerscale=4)
     fig.tight_layout()
     paths.append(out_dir / "residual_features.png")
     fig.savefig(paths[-1], dpi=100)
@@ -83,7 +101,7 @@ def write_plots(ident: Identification, directory: str | Path) -> list[Path]:
     ):
         w = err.sims  # the pipeline's own windows; simulated here only if it ran without simulations
         if w is None:
-            w = simulate_windows(prep, *fit_model(ident.model, ident.bp, fit), prep.split, prep.log.n)
+            w = simulate_windows(prep, *fit_model(ident.model, ident.base, fit), prep.split, prep.log.n)
         length = w.simulated.shape[0] // max(1, w.starts.size)
         tt = np.concatenate([prep.log.t[s : s + length] for s in w.starts]) if w.starts.size else np.zeros(0)
         bad = int(w.diverged.sum())

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from furuta_pin.errors import DataError
+from furuta_pin.validate import require_number
 
 __all__ = [
     "GlitchConfig",
@@ -54,9 +55,9 @@ class GlitchConfig:
 
     def __post_init__(self) -> None:
         for name in ("max_rate", "margin", "max_voltage", "max_current"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and value > 0 and not math.isnan(value)):
-                raise DataError(f"GlitchConfig field '{name}' must be > 0, got {value!r}")
+            require_number(
+                f"GlitchConfig field '{name}'", getattr(self, name), error=DataError, allow_inf=True
+            )
         if int(self.half_window) != self.half_window or self.half_window < 1:
             raise DataError(
                 f"GlitchConfig field 'half_window' must be an integer >= 1, got {self.half_window!r}"
@@ -73,12 +74,14 @@ def rate_glitches(t: np.ndarray, x: np.ndarray, max_rate: float, margin: float, 
     left = t - t[np.clip(np.arange(n) - h, 0, n - 1)]
     right = t[np.clip(np.arange(n) + h, 0, n - 1)] - t
     span = np.maximum(np.maximum(left, right), 0.0)
-    return np.abs(x - med) > max_rate * span + margin
+    out: np.ndarray = np.abs(x - med) > max_rate * span + margin
+    return out
 
 
 def range_glitches(x: np.ndarray, limit: float) -> np.ndarray:
     """Boolean mask of the samples with ``|x| > limit`` or not finite."""
-    return ~np.isfinite(x) | (np.abs(x) > limit)
+    out: np.ndarray = ~np.isfinite(x) | (np.abs(x) > limit)
+    return out
 
 
 def find_glitches(
