@@ -120,24 +120,32 @@ def test_irregular_time(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFi
 def test_short_log_says_what_is_missing(
     tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A 4 s log is refused by the length rule: the message gives the usable held-out seconds and what is missing.
+    """A 3.45 s log is refused by the length rule: the message gives the usable held-out seconds and what is missing.
 
-    800 samples at 5 ms, 30 % held out, 0.5 s filter edges: (799 - 559 - 2 * 100) * 5 ms = 0.2 s usable,
-    against 4 independent samples / (2 joints * 2 * 0.83 * 3 Hz) = 0.402 s needed; 1000 samples (0.5 s) pass.
+    690 samples at 5 ms, 30 % held out (split at interval 482 of 689), 0.3 s filter edges: (689 - 482 - 2 * 60)
+    * 5 ms = 0.435 s usable, against 4 independent samples / (2 joints * 2 B) needed, with B the
+    noise-equivalent bandwidth of the forward-backward 4th-order Butterworth at 2.5 Hz, in closed form
+    ``(2n - 1) / (2n) * (pi / 2n) / sin(pi / 2n) * f_c`` = 0.898 f_c (0.445 s); 1000 samples (0.9 s) pass.
     """
     header, rows = _table(good_csv)
-    bad = _write(tmp_path / "short.csv", header, rows[:800])
+    bad = _write(tmp_path / "short.csv", header, rows[:690])
     line = _error_line(capsys, [str(bad)])
-    need = 4 / (2 * 2 * 0.83 * 3.0)
-    assert "short.csv" in line and "held-out part has 0.2 s" in line
-    assert f"needs {need:.3g} s there ({need - 0.2:.3g} s missing" in line
+    order, f_c = 4, 2.5
+    bandwidth = (
+        (2 * order - 1) / (2 * order) * (math.pi / (2 * order)) / math.sin(math.pi / (2 * order)) * f_c
+    )
+    need = 4 / (2 * 2 * bandwidth)
+    have = (689 - 482 - 2 * 60) * 0.005
+    assert "short.csv" in line and f"held-out part has {have:.3g} s" in line
+    assert f"needs {need:.3g} s there ({need - have:.3g} s missing" in line
     assert main([str(_write(tmp_path / "ok.csv", header, rows[:1000])), "--no-sim"]) == 0
 
 
 def test_pooled_logs_never_filter_across_a_boundary(tmp_path: Path, good_csv: Path) -> None:
     """Two logs pooled: the filter acts on each segment's intervals alone and no kept interval spans the boundary.
 
-    Reference: scipy's sosfiltfilt on each segment's intervals separately, edges dropped.
+    Reference: scipy's sosfiltfilt on the running sum of each segment's intervals separately, differenced,
+    edges dropped (the filter of :meth:`~furuta_pin.identify.regression.Prepared.filter_piece`).
     """
     from scipy import signal
 
@@ -157,9 +165,12 @@ def test_pooled_logs_never_filter_across_a_boundary(tmp_path: Path, good_csv: Pa
     )
     x = np.random.default_rng(0).normal(size=(pooled.n - 1, 2))
     e = int(round(RegressionConfig().edge_seconds() / pooled.ts))
-    ref = np.concatenate(
-        [signal.sosfiltfilt(prep.sos, x[s:t], axis=0)[e:-e] for s, t in ((0, 799), (800, 1599))]
-    )
+
+    def piece(seg: np.ndarray) -> np.ndarray:
+        total = np.vstack((np.zeros((1, 2)), np.cumsum(seg, axis=0)))
+        return np.diff(signal.sosfiltfilt(prep.sos, total, axis=0), axis=0)[e:-e]
+
+    ref = np.concatenate([piece(x[s:t]) for s, t in ((0, 799), (800, 1599))])
     np.testing.assert_allclose(prep.filtered(x, "train"), ref, rtol=1e-12, atol=1e-12)
 
 

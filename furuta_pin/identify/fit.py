@@ -25,17 +25,19 @@ and ``||r||^2`` is minimised with:
 * the effects' bounds (friction >= 0, ...), by :func:`scipy.optimize.lsq_linear`.
 
 Sticking. Where an active friction effect declares the arm at rest
-(:meth:`Effect.reaction_intervals`), the arm's torque is the reaction that holds it,
-``tau - Phi0 beta``, with ``Phi0`` the interval regressor of the motion with the
-arm's rate set to zero at the rest samples. The arm row there becomes
-``(Phi0 - Phi) beta = 0``, on both segments, with no free parameter. Why not a free
-torque per stuck interval: the angle smoother spreads the stop over the
-neighbouring samples, and a free torque absorbs the spread momentum inside the
-stuck run but not its counterpart outside, which the filter then turns into a
-slow torque bump around every stop. With the reaction written from the
-momentum, the spread momentum telescopes: the residual's impulse over a stuck run
-is the error of the arm momentum at the run's two ends only, zero when they are
-truly at rest (:func:`.effects.base.rest_samples`).
+(:meth:`Effect.reaction_intervals`), static friction is set-valued: the arm's torque
+there is the reaction that holds it, an unknown of its own in each such interval.
+Those unknowns are eliminated exactly: the filtered rows (regressor, effect columns
+and torque) are projected onto the orthogonal complement of the filtered unit
+impulses of the arm rows at those intervals (:meth:`Fitter._reaction_basis`), on the
+training and the held-out segment alike. Whatever the arm row holds in a stuck
+interval (the reaction, the smoother's spread of the stop, a wrong friction sign
+near the reversal) then leaves no trace in the residual, and the remaining rows are
+fitted as before. The projection removes about ``2 B`` independent samples per second
+of rest (at least one per rest), counted as parameters by the selection's F-test
+(:meth:`Fitter.reaction_dof`). On the Coulomb log of ``tests/test_identify_effects.py``
+the held-out error after the fit went from 2.6e-4 N m (the reaction written from the
+momentum with the arm's rate set to zero) to 1.7e-5 N m (docs/identification.md).
 """
 
 from __future__ import annotations
@@ -49,8 +51,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, rest_samples
-from furuta_pin.identify.momentum import interval_balance
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext
 
 __all__ = ["Active", "FitResult", "Fitter"]
 
@@ -367,19 +368,16 @@ class Fitter:
         """
         bp = self.ctx.bp
         nb = bp.nb
-        prep = self.ctx.prepared
         bkey = ("base", rkey, seg)
         if bkey not in self._cache:
-            if react is None:
-                phi, u = self._phi[seg], self._u[seg]
-            else:
-                phi_raw = self.ctx.phi_b.copy()
-                phi_raw[react, 0, :] -= self._stuck_regressor(react, rkey)[react, 0, :]
-                u_raw = self.ctx.arm(prep.tau)
-                u_raw[react, 0] = 0.0
-                phi, u = prep.filtered(phi_raw, seg), prep.filtered(u_raw, seg)
-            y = (u - np.einsum("mij,j->mi", phi, bp.nominal)).reshape(-1)
-            self._cache[bkey] = (phi.reshape(-1, nb), y, None)  # type: ignore[assignment]
+            phi, u = self._phi[seg], self._u[seg]
+            Ab0 = phi.reshape(-1, nb)
+            y0 = (u - np.einsum("mij,j->mi", phi, bp.nominal)).reshape(-1)
+            if react is not None:
+                Q = self._reaction_basis(react, rkey, seg)
+                Ab0 = Ab0 - Q @ (Q.T @ Ab0)
+                y0 = y0 - Q @ (Q.T @ y0)
+            self._cache[bkey] = (Ab0, y0, None)  # type: ignore[assignment]
         Ab, y, _ = self._cache[bkey]
         y = y.copy()  # type: ignore[union-attr]
         parts = []
@@ -390,6 +388,30 @@ class Fitter:
                 y = y + o
         Ae = np.hstack(parts) if parts else np.zeros((y.size, 0))
         return Ab, Ae, y  # type: ignore[return-value]
+
+    def _reaction_basis(self, react: np.ndarray, rkey: bytes | None, seg: str) -> np.ndarray:
+        """Orthonormal basis of the filtered arm-row impulses at the reaction intervals of ``seg``, (2 m, r).
+
+        The span of the free reactions' filtered rows: projecting a column onto its
+        complement fits one free arm torque per reaction interval and removes it.
+        """
+        key = ("rbasis", rkey, seg)
+        if key not in self._cache:
+            prep = self.ctx.prepared
+            sl = prep.segment_slices()[0 if seg == "train" else 1]
+            idx = react[(react >= sl.start) & (react < sl.stop)]
+            X = np.zeros((prep.n, idx.size))
+            X[idx, np.arange(idx.size)] = 1.0
+            F = prep.filtered(X, seg)
+            Z = np.zeros((F.shape[0] * 2, idx.size))
+            Z[0::2] = F
+            if idx.size:
+                U, sv, _ = np.linalg.svd(Z, full_matrices=False)
+                Q = U[:, sv > 1e-6 * sv.max()]
+            else:
+                Q = np.zeros((Z.shape[0], 0))
+            self._cache[key] = (Q, None, None)  # type: ignore[assignment]
+        return self._cache[key][0]  # type: ignore[return-value]
 
     def _effect_rows(
         self, active: Active, react: np.ndarray | None, seg: str
@@ -406,29 +428,37 @@ class Fitter:
                 off[react, 0] = 0.0
         fc = prep.filtered(cols, seg)
         E = -fc.reshape(fc.shape[0] * 2, fc.shape[2])
-        return E, None if off is None else prep.filtered(off, seg).reshape(-1)
+        o = None if off is None else prep.filtered(off, seg).reshape(-1)
+        if react is not None:
+            Q = self._reaction_basis(react, react.tobytes(), seg)
+            E = E - Q @ (Q.T @ E)
+            o = None if o is None else o - Q @ (Q.T @ o)
+        return E, o
+
+    def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
+        """Independent samples of ``seg`` that the free reactions of ``active`` remove (both joints) [-].
+
+        ``2 B`` per second of reaction intervals (``B`` the filter's noise bandwidth),
+        at least one per run of consecutive intervals: a rest shorter than the
+        filter's resolution still removes one.
+        """
+        react = self._reaction(active)
+        if react is None:
+            return 0.0
+        prep = self.ctx.prepared
+        kept = prep.kept(seg)
+        idx = react[(react >= kept.min()) & (react <= kept.max())] if kept.size else react[:0]
+        if idx.size == 0:
+            return 0.0
+        starts = np.flatnonzero(np.diff(idx) > 1) + 1
+        lengths = np.diff(np.concatenate(([0], starts, [idx.size])))
+        per = 2.0 * prep.noise_bandwidth * prep.ts
+        return float(np.sum(np.maximum(lengths * per, 1.0)))
 
     def _reaction(self, active: list[Active]) -> np.ndarray | None:
         idx = [a.effect.reaction_intervals(self.ctx) for a in active]
         found: list[np.ndarray] = [i for i in idx if i is not None]
         return np.unique(np.concatenate(found)) if found else None
-
-    def _stuck_regressor(self, react: np.ndarray, rkey: bytes | None) -> np.ndarray:
-        """Interval regressor of the base parameters with the arm's rate zero at the stuck samples, (n, 2, nb)."""
-        key = ("stuck", rkey)
-        if key not in self._cache:
-            prep, reg = self.ctx.prepared, self.ctx.regressor
-            in_react = np.zeros(prep.n + 1, dtype=bool)
-            in_react[react] = True
-            in_react[react + 1] = True
-            rest = rest_samples(prep)
-            v0 = prep.v.copy()
-            v0[rest[in_react[rest]], 0] = 0.0
-            P = reg.momentum(prep.q, v0)
-            H = reg.lagrangian_force(prep.q, v0)
-            phi0 = interval_balance(P, H, prep.ts)
-            self._cache[key] = (phi0[:, :, self.ctx.bp.index], None, None)  # type: ignore[assignment]
-        return self._cache[key][0]  # type: ignore[return-value]
 
     def _solve(
         self,

@@ -120,6 +120,23 @@ def _smooth(q: np.ndarray, ts: float, cutoff: float, order: int) -> np.ndarray:
     return out
 
 
+def filter_sos(config: RegressionConfig, ts: float) -> np.ndarray:
+    """The residual filter ``F`` of ``config`` at the sample period ``ts``, as second-order sections."""
+    out: np.ndarray = signal.butter(
+        config.filter_order, min(config.cutoff, 0.45 / ts), fs=1.0 / ts, output="sos"
+    )
+    return out
+
+
+def noise_bandwidth(config: RegressionConfig, ts: float) -> float:
+    """Noise-equivalent bandwidth of the zero-phase filter ``F``, ``B = int_0^{fs/2} |H(f)|^4 df`` [Hz].
+
+    See :attr:`Prepared.noise_bandwidth`.
+    """
+    f, h = signal.sosfreqz(filter_sos(config, ts), worN=8192, fs=1.0 / ts)
+    return float(np.trapezoid(np.abs(h) ** 4, f))
+
+
 @dataclass
 class Prepared:
     """A log turned into interval-level regression data.
@@ -160,11 +177,7 @@ class Prepared:
     @cached_property
     def sos(self) -> np.ndarray:
         """The residual filter ``F`` as second-order sections (designed once)."""
-        fs = 1.0 / self.ts
-        out: np.ndarray = signal.butter(
-            self.config.filter_order, min(self.config.cutoff, 0.45 * fs), fs=fs, output="sos"
-        )
-        return out
+        return filter_sos(self.config, self.ts)
 
     @cached_property
     def noise_bandwidth(self) -> float:
@@ -175,8 +188,7 @@ class Prepared:
         0.90 f_c for n = 4). A filtered series of duration ``T`` holds about ``2 B T``
         independent samples.
         """
-        f, h = signal.sosfreqz(self.sos, worN=8192, fs=1.0 / self.ts)
-        return float(np.trapezoid(np.abs(h) ** 4, f))
+        return noise_bandwidth(self.config, self.ts)
 
     def n_independent(self, m: int) -> float:
         """Independent samples in ``m`` filtered intervals of one joint, ``2 B m Ts`` [-]."""
@@ -196,7 +208,10 @@ class Prepared:
     def filtered(self, x: np.ndarray, segment: str) -> np.ndarray:
         """``F`` applied to the interval series ``x`` (n, ...) on one segment, edges dropped."""
         sl = self.segment_slices()[0 if segment == "train" else 1]
-        seg = np.asarray(x, dtype=float)[sl]
+        return self.filter_piece(np.asarray(x, dtype=float)[sl])
+
+    def filter_piece(self, seg: np.ndarray) -> np.ndarray:
+        """``F`` on the intervals of one continuous piece (m, ...), its ``edge`` seconds dropped at both ends."""
         # F commutes with the difference: filter the running sum (an impulse, smooth) and difference it,
         # so that the filter's start-up transient is set by the smooth sum, not by a noisy first interval
         if self.config.integrated:

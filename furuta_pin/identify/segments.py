@@ -22,8 +22,9 @@ The length rule (:func:`check_length`) asks only what the estimation needs:
 * the training part must hold at least :data:`TRAIN_FACTOR` independent samples per
   base parameter (both joints), and the held-out part at least :data:`MIN_HOLDOUT`
   (the denominator degrees of freedom of the selection's F-test): the filtered residual
-  of noise-equivalent bandwidth ``B = 0.83 f_c`` has ``2 B T`` independent samples per
-  joint in ``T`` seconds (the count of the selection's F-test).
+  of noise-equivalent bandwidth ``B`` (:func:`.regression.noise_bandwidth`, 0.90 f_c for
+  the 4th-order filter) has ``2 B T`` independent samples per joint in ``T`` seconds
+  (the count of the selection's F-test).
 
 When it refuses, the message says how many seconds of usable data are missing.
 """
@@ -35,13 +36,19 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
 from furuta_pin.errors import DataError
 from furuta_pin.files import DEFAULT_MAX_BYTES
 from furuta_pin.identify.data import OPTIONAL, UNIFORM_TOL, MeasuredLog, read_log
 from furuta_pin.identify.momentum import MomentumRegressor, interval_balance
-from furuta_pin.identify.regression import Prepared, RegressionConfig, _smooth, prepare, rates
+from furuta_pin.identify.regression import (
+    Prepared,
+    RegressionConfig,
+    _smooth,
+    noise_bandwidth,
+    prepare,
+    rates,
+)
 
 __all__ = [
     "MIN_HOLDOUT",
@@ -62,7 +69,6 @@ MIN_ROWS = 50  # [intervals] kept per segment after the filter's edges
 TRAIN_FACTOR = 2.0  # [-] independent training samples (both joints) per base parameter
 MIN_HOLDOUT = 4.0  # [-] independent held-out samples (both joints): the F-test's denominator dof
 SMOOTH_MIN = 30  # [samples] shortest segment the angle smoother's padding accepts
-NOISE_BANDWIDTH = 0.83  # [-] noise-equivalent bandwidth of the zero-phase 2nd-order filter / f_c
 
 
 @dataclass(frozen=True)
@@ -208,12 +214,10 @@ class SegmentedPrepared(Prepared):
 
     def filtered(self, x: np.ndarray, segment: str) -> np.ndarray:
         """``F`` on each piece's intervals alone, edges dropped, the pieces concatenated."""
-        e = self._edge()
         x = np.asarray(x, dtype=float)
         out = []
         for a, b in self._parts(segment):
-            y = signal.sosfiltfilt(self.sos, x[a:b], axis=0)
-            out.append(y[e : (b - a) - e])
+            out.append(self.filter_piece(x[a:b]))
         return np.concatenate(out, axis=0)
 
     def window_starts(self, length: int) -> np.ndarray:
@@ -223,9 +227,9 @@ class SegmentedPrepared(Prepared):
         )
 
 
-def _needed_seconds(config: RegressionConfig, nb: int) -> tuple[float, float]:
+def _needed_seconds(config: RegressionConfig, ts: float, nb: int) -> tuple[float, float]:
     """Usable seconds (after the edges) the training and held-out parts need."""
-    per_second = 2.0 * 2.0 * NOISE_BANDWIDTH * config.cutoff  # independent samples per second, both joints
+    per_second = 2.0 * 2.0 * noise_bandwidth(config, ts)  # independent samples per second, both joints
     return TRAIN_FACTOR * nb / per_second, MIN_HOLDOUT / per_second
 
 
@@ -242,7 +246,7 @@ def check_length(
         holdout: usable held-out time [s].
         nb: the number of base parameters.
     """
-    need_tr, need_ho = _needed_seconds(config, nb)
+    need_tr, need_ho = _needed_seconds(config, ts, nb)
     edge = config.edge_seconds()
     for label, have, need in (("training", train, need_tr), ("held-out", holdout, need_ho)):
         if have < need - 0.5 * ts:

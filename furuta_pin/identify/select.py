@@ -115,15 +115,21 @@ def _k(effect: Effect, fit: FitResult) -> int:
     return effect.n_params(fit.coeffs[-1])
 
 
-def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: int) -> tuple[float, float, float]:
+def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: float) -> tuple[float, float, float]:
     """The held-out F-test of ``fit1`` against ``fit0`` with ``k`` added parameters.
+
+    The independent samples that ``fit1``'s free rest reactions remove
+    (:meth:`.fit.Fitter.reaction_dof`) beyond ``fit0``'s count as added parameters.
 
     Returns:
         ``(F, p_value, gain)``, ``gain`` the relative fall of the held-out RSS.
     """
     rss0, rss1 = fit0.rss_holdout, fit1.rss_holdout
     gain = (rss0 - rss1) / rss0 if rss0 > 0 else 0.0
-    n_par = len(fit1.beta) + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs))
+    # free reactions of a friction effect's rest intervals are parameters of the held-out fit too
+    nuisance0, nuisance1 = fitter.reaction_dof(fit0.active), fitter.reaction_dof(fit1.active)
+    k = k + max(nuisance1 - nuisance0, 0.0)
+    n_par = len(fit1.beta) + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs)) + nuisance1
     dof = max(n_effective(fitter) - n_par, 1.0)
     f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
     p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)

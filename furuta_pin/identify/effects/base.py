@@ -195,7 +195,7 @@ class Effect(ABC):
         return None
 
 
-STICK_RUN = 3  # [samples] a run of at least this many identical raw arm readings may hold a rest
+STICK_RUN = 8  # [samples] a run of at least this many identical raw arm readings may hold a rest (< 1 count / 8 samples)
 STICK_MARGIN = 2  # [samples] run ends excluded from the rest: the arm may still creep within the count there
 STICK_DILATION = 3  # [intervals] the stop and breakaway transitions around a rest
 
