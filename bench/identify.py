@@ -307,12 +307,21 @@ def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
                 "R_before": ident.nominal.combined_holdout(),
                 "R_after": ident.final.combined_holdout(),
                 "sim_after": [ident.sim_after.arm, ident.sim_after.pend] if simulate else None,
-                "unexplained": bool(ident.structure_after.unexplained),
+                "unexplained": bool(ident.unexplained),
                 "tau_rms": float(math.sqrt(float((log.tau**2).mean()))),
             }
+            if name in OUTSIDE and ident.traced and ident.traced[0].candidate:
+                # the loop a user runs next: the traced expression as --candidate
+                cand = ident.traced[0].candidate
+                again = identify(log, model, rig, IdentifyConfig(simulate=False, candidates=(cand,)))
+                rows[name]["traced"] = cand
+                rows[name]["R_candidate"] = again.final.combined_holdout()
+                rows[name]["found_candidate"] = [a.effect.name for a in again.final.active]
         floor = rows["clean"]["R_after"]
         for r in rows.values():
             r["ratio"] = r["R_after"] / floor
+            if "R_candidate" in r:
+                r["ratio_candidate"] = r["R_candidate"] / floor
             gap = r["R_before"] - floor
             r["explained_fraction"] = (r["R_before"] - r["R_after"]) / gap if gap > 0 else None
             r["found_ok"] = sorted(r["found"]) == r["expected"]
@@ -347,6 +356,12 @@ def _print_seed_table(result: dict[str, Any]) -> None:
                 rows,
             )
         )
+        traced = [
+            [name, r.get("traced", "-"), r.get("ratio_candidate", float("nan"))]
+            for name, r in res["cases"].items()
+            if name in OUTSIDE
+        ]
+        print(table(["outside case", "traced --candidate", "R_after/F with it"], traced))
     print("summary per seed (targets: floor <= 0.1 %, in-library R_after/F <= 2, explained >= 0.95):")
     rows = []
     for seed, res in result.items():
@@ -364,11 +379,20 @@ def _print_seed_table(result: dict[str, Any]) -> None:
                 f"{low[0]:.3f} ({low[1]})",
                 sum(not v["found_ok"] for v in inside.values()),
                 ", ".join(k for k in OUTSIDE if res["cases"][k]["unexplained"]) or "-",
+                max(res["cases"][k].get("ratio_candidate", float("nan")) for k in OUTSIDE),
             ]
         )
     print(
         table(
-            ["seed", "floor/tau_rms", "worst R_after/F", "lowest explained", "wrong sets", "outside flagged"],
+            [
+                "seed",
+                "floor/tau_rms",
+                "worst R_after/F",
+                "lowest explained",
+                "wrong sets",
+                "outside flagged",
+                "outside R/F with candidate",
+            ],
             rows,
         )
     )

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from furuta_pin import get_rig, load_model
-from furuta_pin.identify.pipeline import identify
+from furuta_pin.identify.pipeline import IdentifyConfig, identify
 from furuta_pin.identify.report import summary, to_dict
 from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS, SyntheticSpec, generate, true_rig
 
@@ -225,3 +225,30 @@ def test_report_fields() -> None:
     assert report["error_before"]["sim_diverged_windows"] == 0  # type: ignore[index]
     assert set(report["inertia_refit"]) >= {"accepted", "reason", "scale_wanted", "scale"}  # type: ignore[arg-type]
     assert np.isfinite(report["effects"][0]["improvement"]) and report["effects"][0]["improvement"] > 0  # type: ignore[index]
+
+
+def test_rest_reaction_is_free() -> None:
+    """Static friction is set-valued: any arm torque inside the rest intervals leaves the Coulomb fit unchanged.
+
+    Reference: the fit of the unaltered log. The logged torque is replaced by arbitrary values
+    (+-0.05 N m, seeded) in every interval the Coulomb effect declares a rest reaction; the rest detector
+    reads only the angles, so the reaction set is the same, and the projection that eliminates the free
+    reactions must give the same coefficients and held-out residual to rounding.
+    """
+    import dataclasses
+
+    from furuta_pin.identify.effects.base import stuck_intervals
+
+    rig = get_rig("hernandez_guzman")
+    log = generate(SyntheticSpec(duration=8.0, effects=CASES["coulomb_arm"], param_errors=ERRORS))
+    cfg = IdentifyConfig(effects=("coulomb_arm",), simulate=False)
+    first = identify(log, load_model(rig), rig, cfg)
+    react = stuck_intervals(first.prepared)
+    assert react.size > 20  # the log does rest
+    tau = log.tau.copy()
+    tau[react] = np.random.default_rng(1).uniform(-0.05, 0.05, react.size)
+    second = identify(dataclasses.replace(log, tau=tau), load_model(rig), rig, cfg)
+    a, b = first.final, second.final
+    np.testing.assert_allclose(b.coeffs[0], a.coeffs[0], rtol=1e-8, atol=1e-12)
+    assert b.combined_holdout() == pytest.approx(a.combined_holdout(), rel=1e-6)
+    assert first.nominal.combined_holdout() != pytest.approx(second.nominal.combined_holdout(), rel=1e-3)

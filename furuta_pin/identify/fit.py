@@ -351,6 +351,17 @@ class Fitter:
         beta = self.ctx.bp.nominal.copy()
         return FitResult(list(active), beta, list(coeffs), params, res["train"], res["holdout"], 1.0, [], 1.0)
 
+    def effect_columns(self, fit: FitResult) -> tuple[np.ndarray, np.ndarray]:
+        """The filtered effect columns of ``fit`` on the training and held-out rows, ``(2 m, k)`` each.
+
+        The columns the fit's effect coefficients multiply (arm and pendulum rows
+        interleaved, the rest reactions projected out), for refitting them with a traced term.
+        """
+        react = self._reaction(fit.active)
+        rkey = None if react is None else react.tobytes()
+        train = self._rows(fit.active, react, rkey, "train")[1]
+        return train, self._rows(fit.active, react, rkey, "holdout")[1]
+
     def _rows(
         self, active: list[Active], react: np.ndarray | None, rkey: bytes | None, seg: str
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -247,7 +247,7 @@ def identify(
         structure_before=_structure(fitter, pf, nominal),
         structure_after=_structure(fitter, pf, final),
         identifiability=_identifiability(bp, final, check, selection, anchored, cfg.scale_tolerance),
-        traced=trace(prep, final.residual_train, final.residual_holdout),
+        traced=trace(prep, final.residual_train, final.residual_holdout, free=used.effect_columns(final)),
         stderr=standard_errors(used, final),
         candidates=candidates,
     )

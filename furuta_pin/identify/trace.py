@@ -42,6 +42,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 
 from furuta_pin.identify.candidate import Expression, interval_values
 from furuta_pin.identify.regression import Prepared
@@ -53,6 +54,7 @@ logger = logging.getLogger(__name__)
 FAMILIES: tuple[str, ...] = ("arm_angle", "pend_angle", "rate", "time", "command", "cross")
 MAX_TERMS = 2  # [-] groups per family's sparse expression
 MIN_STEP = 0.05  # [-] a further group must lower the training RSS by this fraction
+TERM_ALPHA = 0.05  # [-] level of a further group's F-test, divided by the number of groups searched
 ARM_HARMONICS = 36  # [-] periods per turn of the arm-angle family
 PEND_HARMONICS = 6  # [-]
 STRIBECK_VS = (0.05, 0.1, 0.2, 0.5, 1.0)  # [rad/s]
@@ -168,27 +170,54 @@ def _lstsq(A: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _omp(
-    groups: list[tuple[_Group, np.ndarray, np.ndarray]], y: np.ndarray
+    groups: list[tuple[_Group, np.ndarray, np.ndarray]],
+    y: np.ndarray,
+    free: np.ndarray | None = None,
+    n_eff: float | None = None,
 ) -> tuple[list[int], np.ndarray, float]:
-    """Greedy group selection on the training residual ``y``: indices, coefficients, training RSS."""
+    """Greedy group selection on the training residual ``y``: indices, coefficients, training RSS.
+
+    ``free`` (m, k): columns refitted jointly with the groups and not reported (the final
+    model's effect columns: a viscous fit that absorbed part of a quadratic drag gives
+    its share back, so that the drag's own shape is traced). The coefficients returned
+    are the groups' (the free columns' are dropped). A further group is added only when
+    it lowers the training RSS by :data:`MIN_STEP` and, with ``n_eff`` independent
+    training samples, passes the F-test at :data:`TERM_ALPHA` divided by the number of
+    groups searched (the best of many noise columns always lowers the RSS a little).
+    """
     chosen: list[int] = []
     coef = np.zeros(0)
+    nf = 0 if free is None else free.shape[1]
+    base = [] if free is None else [free]
     rss = float(y @ y)
+    if free is not None and nf:
+        rss = float(np.sum((y - free @ _lstsq(free, y)) ** 2))
+    n_groups = max(sum(1 for _, tr, _ in groups if np.any(tr)), 1)
     for _ in range(MAX_TERMS):
         best = None
         for i, (_, tr, _) in enumerate(groups):
             if i in chosen or not np.any(tr):
                 continue
-            A = np.hstack([groups[j][1] for j in [*chosen, i]])
+            A = np.hstack([groups[j][1] for j in [*chosen, i]] + base)
             c = _lstsq(A, y)
             r = float(np.sum((y - A @ c) ** 2))
             if best is None or r < best[0]:
                 best = (r, i, c)
-        if best is None or (chosen and best[0] > (1.0 - MIN_STEP) * rss):
+        if best is None:
             break
+        if chosen:
+            if best[0] > (1.0 - MIN_STEP) * rss:
+                break
+            if n_eff is not None:
+                k = groups[best[1]][1].shape[1]
+                p = best[2].size
+                dof = max(n_eff - p, 1.0)
+                f = ((rss - best[0]) / k) / (best[0] / dof) if best[0] > 0 else np.inf
+                if not (f == np.inf or stats.f.sf(f, k, dof) < TERM_ALPHA / n_groups):
+                    break
         rss, i, coef = best
         chosen.append(i)
-    return chosen, coef, rss
+    return chosen, coef[: coef.size - nf] if nf else coef, rss
 
 
 def _describe(groups: list[_Group], coef: np.ndarray) -> tuple[list[str], list[float]]:
@@ -210,7 +239,11 @@ def _describe(groups: list[_Group], coef: np.ndarray) -> tuple[list[str], list[f
 
 
 def trace(
-    prep: Prepared, residual_train: np.ndarray, residual_holdout: np.ndarray, top: int = 6
+    prep: Prepared,
+    residual_train: np.ndarray,
+    residual_holdout: np.ndarray,
+    top: int = 6,
+    free: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[Traced]:
     """Each joint's and family's best sparse expression, best held-out share first (see the module docstring).
 
@@ -219,6 +252,9 @@ def trace(
         residual_train: filtered training residual, (m_train, 2) [N m].
         residual_holdout: filtered held-out residual, (m_holdout, 2) [N m].
         top: most entries returned.
+        free: the final model's filtered effect columns on the training and held-out rows,
+            ``(2 m_train, k)`` and ``(2 m_holdout, k)`` (arm and pendulum rows interleaved),
+            refitted per joint with each traced expression; None for none.
     """
     base = _groups(prep)
     filt = [(g, *_filtered(prep, g.values)) for g in base]
@@ -226,6 +262,11 @@ def trace(
     for j, joint in enumerate(JOINTS):
         # the torque the model lacks is minus the residual (measured minus needed)
         y, yh = -residual_train[:, j], -residual_holdout[:, j]
+        ft = fh = None
+        if free is not None and free[0].shape[1]:
+            keep = np.any(free[0][j::2], axis=0)
+            ft, fh = free[0][j::2][:, keep], free[1][j::2][:, keep]
+        n_eff = prep.n_independent(y.size)
         p0 = float(yh @ yh)
         if p0 <= 0 or not np.any(y):
             continue
@@ -261,11 +302,16 @@ def trace(
             pool = cfilt if family == "cross" else [t for t in filt if t[0].family == family]
             if not pool:
                 continue
-            chosen, coef, _ = _omp(pool, y)
+            chosen, coef, _ = _omp(pool, y, ft, n_eff)
             if not chosen or (family == "cross" and pool[chosen[0]][0].family != "cross"):
                 continue
             Ah = np.hstack([pool[i][2] for i in chosen])
-            share = 1.0 - float(np.sum((yh - Ah @ coef) ** 2)) / p0
+            rh = yh - Ah @ coef
+            if ft is not None:
+                # the free columns' held-out part, refitted on the training rows with the terms
+                At = np.hstack([pool[i][1] for i in chosen])
+                rh = rh - fh @ _lstsq(ft, y - At @ coef)
+            share = 1.0 - float(np.sum(rh**2)) / p0
             gs = [pool[i][0] for i in chosen]
             terms, cs = _describe(gs, coef)
             if any(g.delay for g in gs):
