@@ -37,7 +37,8 @@ fitted as before. The projection removes about ``2 B`` independent samples per s
 of rest (at least one per rest), counted as parameters by the selection's F-test
 (:meth:`Fitter.reaction_dof`). On the Coulomb log of ``tests/test_identify_effects.py``
 the held-out error after the fit went from 2.6e-4 N m (the reaction written from the
-momentum with the arm's rate set to zero) to 1.7e-5 N m (docs/identification.md).
+momentum with the arm's rate set to zero) to 3.7e-5 N m, at 1.3 times the clean twin's
+floor (docs/identification.md, "Stuck intervals and the Coulomb fit").
 """
 
 from __future__ import annotations
@@ -218,7 +219,8 @@ def _sandwich(A: np.ndarray, r: np.ndarray, ginv: np.ndarray, prep: Any) -> np.n
     for lag in range(1, span + 1):
         g = scores[lag:].T @ scores[:-lag]
         S += (1.0 - lag / (span + 1.0)) * (g + g.T)
-    return ginv @ S @ ginv
+    out: np.ndarray = ginv @ S @ ginv
+    return out
 
 
 class Fitter:
@@ -397,7 +399,7 @@ class Fitter:
             parts.append(E)
             if o is not None:
                 y = y + o
-        Ae = np.hstack(parts) if parts else np.zeros((y.size, 0))
+        Ae = np.hstack(parts) if parts else np.zeros((len(y), 0))
         return Ab, Ae, y  # type: ignore[return-value]
 
     def _reaction_basis(self, react: np.ndarray, rkey: bytes | None, seg: str) -> np.ndarray:
