@@ -277,6 +277,32 @@ def _generate(name: str, seed: int, duration: float = 12.0) -> Any:
         synthetic.Plant = plant  # type: ignore[misc]
 
 
+def quantisation_floor(log: Any, model: Any, counts: tuple[int, int]) -> float:
+    """The floor white encoder quantisation alone leaves, ``Q = hypot(Q_arm, Q_pend)`` [N m].
+
+    Each joint's reading error is taken as white and uniform over one count ``Delta_j = 2 pi / counts_j``
+    (one-sided density ``Delta_j^2 / 12 * 2 Ts``); a row ``i`` of the balance sees it as the torque
+    ``sum_j M_ij d^2 e_j / dt^2``, and the residual filter passes
+    ``int_0^{fs/2} |H(f)|^4 (2 pi f)^4 df`` of it (``H`` the tool's filter, forward and backward). ``M_ij^2``
+    is averaged over the log. An estimate, not a bound: where the arm moves by less than a count per
+    sample the reading error is correlated from sample to sample (more power at low frequency), and a
+    held-out RMS over ~13 independent samples scatters by about 20 %.
+    """
+    import numpy as np
+    from scipy import signal
+
+    from furuta_pin.identify.regression import RegressionConfig, filter_sos
+
+    ts = log.ts
+    f, h = signal.sosfreqz(filter_sos(RegressionConfig(), ts), worN=8192, fs=1.0 / ts)
+    gain = float(np.trapezoid(np.abs(h) ** 4 * (2 * np.pi * f) ** 4, f))
+    q = np.column_stack((log.theta_arm, log.theta_pend))[:: max(1, log.n // 400)]
+    m2 = np.mean([model.mass_matrix(qk) ** 2 for qk in q], axis=0)
+    noise = np.array([(2 * np.pi / c) ** 2 / 12.0 * 2.0 * ts for c in counts])
+    rows = m2 @ noise * gain
+    return float(np.sqrt(rows.sum()))
+
+
 def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
     """Every case of the tests plus the outside ones, per excitation seed: found, errors, floor ratios.
 
@@ -325,7 +351,13 @@ def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
             gap = r["R_before"] - floor
             r["explained_fraction"] = (r["R_before"] - r["R_after"]) / gap if gap > 0 else None
             r["found_ok"] = sorted(r["found"]) == r["expected"]
-        out[str(seed)] = {"floor": floor, "floor_relative": floor / rows["clean"]["tau_rms"], "cases": rows}
+        quant = quantisation_floor(_generate("clean", seed), model, rig.counts_per_rev)
+        out[str(seed)] = {
+            "floor": floor,
+            "floor_relative": floor / rows["clean"]["tau_rms"],
+            "quantisation_floor": quant,
+            "cases": rows,
+        }
     return out
 
 
@@ -348,7 +380,9 @@ def _print_seed_table(result: dict[str, Any]) -> None:
                 ]
             )
         print(
-            f"seed {seed}: floor F = {res['floor']:.3g} N m = {100 * res['floor_relative']:.3g} % of RMS torque"
+            f"seed {seed}: floor F = {res['floor']:.3g} N m = {100 * res['floor_relative']:.3g} % of RMS torque;"
+            f" white quantisation alone Q = {res['quantisation_floor']:.3g} N m (F / Q = "
+            f"{res['floor'] / res['quantisation_floor']:.3g})"
         )
         print(
             table(
