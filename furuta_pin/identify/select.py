@@ -19,7 +19,7 @@ smallest *held-out* residual is added if
   excludes zero.
 
 When no single candidate qualifies, the best pair among the round's three largest
-held-out gains is tried under the same rules (:func:`_pair`). The loop repeats until
+held-out F statistics is tried under the same rules (:func:`_pair`). The loop repeats until
 no candidate or pair qualifies; then the nonlinear settings of the chosen effects are
 refined once more jointly (coordinate descent).
 """
@@ -155,7 +155,7 @@ def _includes_zero(fit: FitResult) -> str | None:
     return None
 
 
-PAIR_CANDIDATES = 3  # [-] the candidates of a round with the largest held-out gain that are tried in pairs
+PAIR_CANDIDATES = 3  # [-] the candidates of a round with the largest held-out F statistic tried in pairs
 
 
 def _pair(
@@ -167,13 +167,16 @@ def _pair(
     fitted without the encoder offset and the tilt that share its rows comes out biased
     and worse on held-out data) and be clearly significant together. Among the
     :data:`PAIR_CANDIDATES` plausible candidates of the round with the largest held-out
-    gain, every pair is fitted jointly; the best pair by held-out RSS is returned if
+    F statistic, every pair is fitted jointly; the best pair by held-out RSS is returned if
     it passes the same F-test with both effects' parameters counted, the same gain
     threshold, and both effects' confidence regions exclude zero.
     """
     by_name = {e.name: e for e in pool}
+    # ranked by the F statistic, not the raw gain: a friction effect's free rest reactions lower the
+    # held-out RSS by themselves, and the F-test counts them (significance)
     top = sorted(
-        (s for s in steps if s.rejected is None or "confidence" in s.rejected), key=lambda s: -s.gain
+        (s for s in steps if s.rejected is None or "confidence" in s.rejected),
+        key=lambda s: -s.f_stat if np.isfinite(s.f_stat) else -np.inf,
     )
     names = [s.name for s in top[:PAIR_CANDIDATES]]
     best: tuple[Step, Step] | None = None
