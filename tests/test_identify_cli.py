@@ -6,6 +6,7 @@ import csv
 import hashlib
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -117,22 +118,40 @@ def test_irregular_time(tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFi
     assert read_log(_write(tmp_path / "ok.csv", header, _set_column(header, rows, "t", ok))).n == len(rows)
 
 
+def _rule_seconds() -> tuple[float, float, int]:
+    """The length rule's needs at 5 ms, from the closed form: training and held-out seconds, edge samples.
+
+    ``B = (2n - 1) / (2n) * (pi / 2n) / sin(pi / 2n) * f_c`` = 0.898 f_c for the forward-backward
+    4th-order Butterworth at 2.5 Hz; ``2 B T`` independent samples per joint in ``T`` s; 2 samples
+    per base parameter (8 of them) for training, 4 held out; 0.3 s filter edges.
+    """
+    order, f_c = 4, 2.5
+    bandwidth = (
+        (2 * order - 1) / (2 * order) * (math.pi / (2 * order)) / math.sin(math.pi / (2 * order)) * f_c
+    )
+    per_second = 2 * 2 * bandwidth
+    return 2 * 8 / per_second, 4 / per_second, 60
+
+
 def test_short_log_says_what_is_missing(
     tmp_path: Path, good_csv: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A 4 s log is refused by the length rule: the message gives the usable seconds and what is missing in total.
+    """A 3.4 s log is refused by the length rule: the message gives the usable seconds and what is missing in total.
 
-    800 samples at 5 ms, 0.5 s filter edges at both ends of both parts: (799 - 4 * 100) * 5 ms = 1.995 s
-    usable, against 2 * 8 base parameters / (2 joints * 2 * 0.83 * 3 Hz) = 1.606 s of training plus
-    4 / 9.96 = 0.402 s held out, whatever the hold-out fraction.
+    680 samples at 5 ms, 0.3 s filter edges at both ends of both parts: (679 - 4 * 60) * 5 ms = 2.195 s
+    usable, against 1.782 s of training plus 0.446 s held out (:func:`_rule_seconds`), whatever the
+    hold-out fraction.
     """
+    need_tr, need_ho, e = _rule_seconds()
     header, rows = _table(good_csv)
-    bad = _write(tmp_path / "short.csv", header, rows[:800])
+    bad = _write(tmp_path / "short.csv", header, rows[:680])
     line = _error_line(capsys, [str(bad)])
-    per_second = 2 * 2 * 0.83 * 3.0
-    need = 2 * 8 / per_second + 4 / per_second
-    assert "short.csv" in line and "1.99 s of usable data" in line
-    assert f"({need - 1.995:.3g} s missing at a 3 Hz filter, whatever the hold-out fraction)" in line
+    usable = (679 - 4 * e) * 0.005
+    assert "short.csv" in line and f"{usable:.3g} s of usable data" in line
+    missing = re.search(r"\(([0-9.]+) s missing at a 2\.5 Hz filter, whatever the hold-out fraction\)", line)
+    assert missing is not None
+    # the library integrates the digital filter's |H|^4, 6e-5 above the analog closed form: 1.3e-4 s here
+    assert abs(float(missing.group(1)) - (need_tr + need_ho - usable)) <= 3e-4
 
 
 def test_short_log_moves_the_split_when_that_suffices(
@@ -140,26 +159,29 @@ def test_short_log_moves_the_split_when_that_suffices(
 ) -> None:
     """A log whose 30 % hold-out is too short, but whose usable time covers both parts, is split where both fit.
 
-    900 samples at 5 ms: at 30 %, (899 - 629 - 200) * 5 ms = 0.35 s held out < 0.402 s; the usable
-    (899 - 400) * 5 ms = 2.495 s covers 1.606 + 0.402 s, so the split moves and both parts meet the rule.
+    690 samples at 5 ms: at 30 % the split is at interval 482 of 689, (689 - 482 - 2 * 60) * 5 ms = 0.435 s
+    held out < 0.446 s; the usable (689 - 4 * 60) * 5 ms = 2.245 s covers 1.782 + 0.446 s, so the split
+    moves and both parts meet the rule.
     """
     from furuta_pin.identify.regression import RegressionConfig
     from furuta_pin.identify.segments import single_split
 
+    need_tr, need_ho, e = _rule_seconds()
+    assert (689 - 482 - 2 * e) * 0.005 < need_ho <= (689 - 4 * e) * 0.005 - need_tr
     cfg = RegressionConfig()
-    adapted, split = single_split("x", cfg, 0.005, 899, 8)
-    per_second = 2 * 2 * 0.83 * 3.0
-    assert (split - 200) * 0.005 >= 16 / per_second - 0.0025
-    assert (899 - split - 200) * 0.005 >= 4 / per_second - 0.0025
+    adapted, split = single_split("x", cfg, 0.005, 689, 8)
+    assert (split - 2 * e) * 0.005 >= need_tr - 0.0025
+    assert (689 - split - 2 * e) * 0.005 >= need_ho - 0.0025
     assert adapted.holdout > cfg.holdout
     header, rows = _table(good_csv)
-    assert main([str(_write(tmp_path / "ok.csv", header, rows[:900])), "--no-sim"]) == 0
+    assert main([str(_write(tmp_path / "ok.csv", header, rows[:690])), "--no-sim"]) == 0
 
 
 def test_pooled_logs_never_filter_across_a_boundary(tmp_path: Path, good_csv: Path) -> None:
     """Two logs pooled: the filter acts on each segment's intervals alone and no kept interval spans the boundary.
 
-    Reference: scipy's sosfiltfilt on each segment's intervals separately, edges dropped.
+    Reference: scipy's sosfiltfilt on the running sum of each segment's intervals separately, differenced,
+    edges dropped (the filter of :meth:`~furuta_pin.identify.regression.Prepared.filter_piece`).
     """
     from scipy import signal
 
@@ -179,9 +201,12 @@ def test_pooled_logs_never_filter_across_a_boundary(tmp_path: Path, good_csv: Pa
     )
     x = np.random.default_rng(0).normal(size=(pooled.n - 1, 2))
     e = int(round(RegressionConfig().edge_seconds() / pooled.ts))
-    ref = np.concatenate(
-        [signal.sosfiltfilt(prep.sos, x[s:t], axis=0)[e:-e] for s, t in ((0, 799), (800, 1599))]
-    )
+
+    def piece(seg: np.ndarray) -> np.ndarray:
+        total = np.vstack((np.zeros((1, 2)), np.cumsum(seg, axis=0)))
+        return np.diff(signal.sosfiltfilt(prep.sos, total, axis=0), axis=0)[e:-e]
+
+    ref = np.concatenate([piece(x[s:t]) for s, t in ((0, 799), (800, 1599))])
     np.testing.assert_allclose(prep.filtered(x, "train"), ref, rtol=1e-12, atol=1e-12)
 
 
@@ -384,10 +409,12 @@ def test_report_has_every_documented_field(full_run: dict[str, object]) -> None:
     assert set(effect) >= {"name", "params", "improvement"}
     assert effect["params"]["b"] == pytest.approx(VISCOUS_B, rel=0.05)
     assert effect["improvement"] > 0
-    # the improvement is the fall of R = hypot(torque_rmse_arm, torque_rmse_pend) from the refitted rigid model
-    r_refit = math.hypot(report["error_refit"]["torque_rmse_arm"], report["error_refit"]["torque_rmse_pend"])
+    # the improvement is the fall of R = hypot(torque_rmse_arm, torque_rmse_pend) from the rigid model the
+    # selection started from: the refitted one, or the URDF's when the refit is rejected (this log's URDF is exact)
+    start = "error_refit" if report["inertia_refit"]["accepted"] else "error_before"
+    r_start = math.hypot(report[start]["torque_rmse_arm"], report[start]["torque_rmse_pend"])
     r_after = math.hypot(report["error_after"]["torque_rmse_arm"], report["error_after"]["torque_rmse_pend"])
-    assert effect["improvement"] == pytest.approx(r_refit - r_after, rel=0.05)
+    assert effect["improvement"] == pytest.approx(r_start - r_after, rel=0.05)
     assert all({"combination", "resolution"} <= set(i) for i in report["identifiability"])
 
 

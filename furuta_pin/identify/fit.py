@@ -25,17 +25,20 @@ and ``||r||^2`` is minimised with:
 * the effects' bounds (friction >= 0, ...), by :func:`scipy.optimize.lsq_linear`.
 
 Sticking. Where an active friction effect declares the arm at rest
-(:meth:`Effect.reaction_intervals`), the arm's torque is the reaction that holds it,
-``tau - Phi0 beta``, with ``Phi0`` the interval regressor of the motion with the
-arm's rate set to zero at the rest samples. The arm row there becomes
-``(Phi0 - Phi) beta = 0``, on both segments, with no free parameter. Why not a free
-torque per stuck interval: the angle smoother spreads the stop over the
-neighbouring samples, and a free torque absorbs the spread momentum inside the
-stuck run but not its counterpart outside, which the filter then turns into a
-slow torque bump around every stop. With the reaction written from the
-momentum, the spread momentum telescopes: the residual's impulse over a stuck run
-is the error of the arm momentum at the run's two ends only, zero when they are
-truly at rest (:func:`.effects.base.rest_samples`).
+(:meth:`Effect.reaction_intervals`), static friction is set-valued: the arm's torque
+there is the reaction that holds it, an unknown of its own in each such interval.
+Those unknowns are eliminated exactly: the filtered rows (regressor, effect columns
+and torque) are projected onto the orthogonal complement of the filtered unit
+impulses of the arm rows at those intervals (:meth:`Fitter._reaction_basis`), on the
+training and the held-out segment alike. Whatever the arm row holds in a stuck
+interval (the reaction, the smoother's spread of the stop, a wrong friction sign
+near the reversal) then leaves no trace in the residual, and the remaining rows are
+fitted as before. The projection removes about ``2 B`` independent samples per second
+of rest (at least one per rest), counted as parameters by the selection's F-test
+(:meth:`Fitter.reaction_dof`). On the Coulomb log of ``tests/test_identify_effects.py``
+the held-out error after the fit went from 2.6e-4 N m (the reaction written from the
+momentum with the arm's rate set to zero) to 3.7e-5 N m, at 1.3 times the clean twin's
+floor (docs/identification.md, "Stuck intervals and the Coulomb fit").
 """
 
 from __future__ import annotations
@@ -49,8 +52,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, rest_samples
-from furuta_pin.identify.momentum import interval_balance
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext
 
 __all__ = ["Active", "FitResult", "Fitter"]
 
@@ -93,6 +95,10 @@ class FitResult:
         scale_wanted: the scale the fit reached before the range ``[1 / (1 + tol), 1 + tol]``
             was imposed (equal to ``scale`` inside it) [-].
         unidentified: base-parameter combinations held at the URDF's values (unit vectors, (nb,)).
+        beta_se: standard errors of ``beta``, (nb,) (0 for the held combinations) [units of beta].
+        coeff_cov: covariance of each active effect's linear coefficients, (k, k) each.
+        params_se: standard errors of each active effect's parameters (NaN for a nonlinear
+            setting, fixed by the search and not by the linear fit).
     """
 
     active: list[Active]
@@ -104,6 +110,20 @@ class FitResult:
     scale: float
     unidentified: list[np.ndarray]
     scale_wanted: float = float("nan")
+    beta_se: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    coeff_cov: list[np.ndarray] = field(default_factory=list)
+    params_se: list[dict[str, float]] = field(default_factory=list)
+
+    def wald(self, i: int) -> float:
+        """Wald statistic ``c^T Cov^-1 c`` of the ``i``-th active effect's linear coefficients [-].
+
+        The effect's 95 % confidence region of the coefficients contains zero when this is
+        below the chi-square quantile ``chi2_k(0.95)`` (``1.96^2`` for one coefficient).
+        """
+        c, cov = self.coeffs[i], self.coeff_cov[i]
+        if c.size == 0:
+            return float("inf")
+        return float(c @ np.linalg.pinv(cov, rcond=1e-12, hermitian=True) @ c)
 
     @property
     def rss_train(self) -> float:
@@ -144,6 +164,62 @@ def _null_space(C: np.ndarray, n: int) -> np.ndarray:
     _, s, vt = np.linalg.svd(C)
     rank = int(np.sum(s > 1e-12 * max(s.max(), 1e-300)))
     out: np.ndarray = vt[rank:].T
+    return out
+
+
+def _params_se(active: Active, c: np.ndarray, cov: np.ndarray) -> dict[str, float]:
+    """Standard errors of an effect's parameters: the coefficients' covariance through ``params``'s Jacobian.
+
+    ``params`` is linear in the coefficients for most effects; the Jacobian is taken by
+    central differences (step 1e-6 of the coefficient's scale). A parameter that does not
+    depend on the coefficients (a nonlinear setting) has no standard error from the
+    linear fit: NaN.
+    """
+    base = active.effect.params(c, active.settings)
+    if c.size == 0:
+        return {k: float("nan") for k in base}
+    J = np.zeros((len(base), c.size))
+    for j in range(c.size):
+        h = 1e-6 * max(abs(float(c[j])), float(np.sqrt(max(cov[j, j], 0.0))), 1e-300)
+        up, dn = c.copy(), c.copy()
+        up[j] += h
+        dn[j] -= h
+        pu, pd = active.effect.params(up, active.settings), active.effect.params(dn, active.settings)
+        J[:, j] = [(pu[k] - pd[k]) / (2 * h) for k in base]
+    var = np.einsum("ij,jk,ik->i", J, cov, J)
+    dependent = np.any(J != 0.0, axis=1)
+    return {
+        k: float(np.sqrt(max(v, 0.0))) if dep else float("nan") for k, v, dep in zip(base, var, dependent)
+    }
+
+
+HAC_SPAN = 2.0  # [1 / f_c] the lags of the residual's autocovariance kept by the sandwich, in filter periods
+
+
+def _sandwich(A: np.ndarray, r: np.ndarray, ginv: np.ndarray, prep: Any) -> np.ndarray:
+    """Covariance of the least-squares solution with the filtered residual's autocorrelation (Newey-West).
+
+    ``Cov = (A^T A)^-1 S (A^T A)^-1`` with ``S = sum_l w_l Gamma_l`` the autocovariance of the
+    per-interval scores ``s_t = sum_joints a_t r_t`` up to ``L = HAC_SPAN / (f_c Ts)``
+    lags, with Bartlett weights ``w_l = 1 - l / (L + 1)``. The filter ``F`` correlates the
+    residual over about ``1 / f_c``; the residual is neither white (quantisation rises with
+    frequency) nor of constant variance (friction cases), so ``sigma^2 (A^T A)^-1``, even
+    with an independent-sample count, misstates the covariance (3x too wide on viscous
+    friction, ``bench/identify.py --coverage``); the sandwich's 95 % intervals cover the true
+    value at about the nominal rate there (docs/identification.md).
+    """
+    p = A.shape[1]
+    if p == 0:
+        return np.zeros((0, 0))
+    m = A.shape[0] // 2
+    scores = (A * r[:, None]).reshape(m, 2, p).sum(axis=1)
+    span = int(round(HAC_SPAN / (prep.config.cutoff * prep.ts)))
+    span = min(span, m - 1)
+    S = scores.T @ scores
+    for lag in range(1, span + 1):
+        g = scores[lag:].T @ scores[:-lag]
+        S += (1.0 - lag / (span + 1.0)) * (g + g.T)
+    out: np.ndarray = ginv @ S @ ginv
     return out
 
 
@@ -218,7 +294,7 @@ class Fitter:
         if anchored:
             rows.append(bp.gravity_row)
             rhs.append(0.0)
-        dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
+        dbeta, c, unident, cov = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
         s = 1.0 + float(bp.gravity_row @ dbeta) / g_nom
         wanted = s
         hi, lo = 1.0 + self.scale_tolerance, 1.0 / (1.0 + self.scale_tolerance)
@@ -226,19 +302,26 @@ class Fitter:
             target = 1.0 if s <= UNFIXED_SCALE else (hi if s > hi else lo)
             rows.append(bp.gravity_row)
             rhs.append((target - 1.0) * g_nom)
-            dbeta, c, unident = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
+            dbeta, c, unident, cov = self._solve(Ab, Ae, y, np.array(rows), np.array(rhs), lower, upper, rkey)
             s = target
         beta = bp.nominal + dbeta
         res = {"train": (y - Ab @ dbeta - Ae @ c).reshape(-1, 2)}
         A1, A2, yy = self._rows(active, react, rkey, "holdout")
         res["holdout"] = (yy - A1 @ dbeta - A2 @ c).reshape(-1, 2)
-        coeffs, params = [], []
+        W, ginv, A = cov
+        nw = W.shape[1]
+        cov_x = _sandwich(A, res["train"].reshape(-1), ginv, self.ctx.prepared)
+        beta_se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", W, cov_x[:nw, :nw], W), 0.0))
+        coeffs, params, coeff_cov, params_se = [], [], [], []
         i = 0
         for a, k in zip(active, ks):
             ci = c[i : i + k]
+            cc = cov_x[nw + i : nw + i + k, nw + i : nw + i + k]
             i += k
             coeffs.append(ci)
             params.append(a.effect.params(ci, a.settings))
+            coeff_cov.append(cc)
+            params_se.append(_params_se(a, ci, cc))
         return FitResult(
             active=list(active),
             beta=beta,
@@ -249,6 +332,9 @@ class Fitter:
             scale=s,
             unidentified=unident,
             scale_wanted=wanted,
+            beta_se=beta_se,
+            coeff_cov=coeff_cov,
+            params_se=params_se,
         )
 
     def evaluate(self, active: list[Active], coeffs: list[np.ndarray]) -> FitResult:
@@ -267,20 +353,16 @@ class Fitter:
         beta = self.ctx.bp.nominal.copy()
         return FitResult(list(active), beta, list(coeffs), params, res["train"], res["holdout"], 1.0, [], 1.0)
 
-    def training_design(self, fit: FitResult) -> tuple[np.ndarray, np.ndarray]:
-        """The training rows of ``fit``'s free unknowns ``[F[Phi_b] W, F[D_e]]`` and their count per block.
+    def effect_columns(self, fit: FitResult) -> tuple[np.ndarray, np.ndarray]:
+        """The filtered effect columns of ``fit`` on the training and held-out rows, ``(2 m, k)`` each.
 
-        ``W`` spans the base-parameter directions the fit refitted (none with the URDF's
-        inertias); the covariance of the coefficients follows from these rows.
+        The columns the fit's effect coefficients multiply (arm and pendulum rows
+        interleaved, the rest reactions projected out), for refitting them with a traced term.
         """
         react = self._reaction(fit.active)
         rkey = None if react is None else react.tobytes()
-        Ab, Ae, y = self._rows(fit.active, react, rkey, "train")
-        bp = self.ctx.bp
-        anchored = any(a.effect.anchors_scale for a in fit.active)
-        rows = [bp.lateral_row] + ([bp.gravity_row] if anchored else [])
-        _, W, _ = self._subspace(Ab, np.array(rows), np.zeros(len(rows)), rkey)
-        return np.hstack((Ab @ W, Ae)), np.array([W.shape[1], Ae.shape[1]])
+        train = self._rows(fit.active, react, rkey, "train")[1]
+        return train, self._rows(fit.active, react, rkey, "holdout")[1]
 
     def _rows(
         self, active: list[Active], react: np.ndarray | None, rkey: bytes | None, seg: str
@@ -299,19 +381,16 @@ class Fitter:
         """
         bp = self.ctx.bp
         nb = bp.nb
-        prep = self.ctx.prepared
         bkey = ("base", rkey, seg)
         if bkey not in self._cache:
-            if react is None:
-                phi, u = self._phi[seg], self._u[seg]
-            else:
-                phi_raw = self.ctx.phi_b.copy()
-                phi_raw[react, 0, :] -= self._stuck_regressor(react, rkey)[react, 0, :]
-                u_raw = self.ctx.arm(prep.tau)
-                u_raw[react, 0] = 0.0
-                phi, u = prep.filtered(phi_raw, seg), prep.filtered(u_raw, seg)
-            y = (u - np.einsum("mij,j->mi", phi, bp.nominal)).reshape(-1)
-            self._cache[bkey] = (phi.reshape(-1, nb), y, None)  # type: ignore[assignment]
+            phi, u = self._phi[seg], self._u[seg]
+            Ab0 = phi.reshape(-1, nb)
+            y0 = (u - np.einsum("mij,j->mi", phi, bp.nominal)).reshape(-1)
+            if react is not None:
+                Q = self._reaction_basis(react, rkey, seg)
+                Ab0 = Ab0 - Q @ (Q.T @ Ab0)
+                y0 = y0 - Q @ (Q.T @ y0)
+            self._cache[bkey] = (Ab0, y0, None)  # type: ignore[assignment]
         Ab, y, _ = self._cache[bkey]
         y = y.copy()  # type: ignore[union-attr]
         parts = []
@@ -320,8 +399,32 @@ class Fitter:
             parts.append(E)
             if o is not None:
                 y = y + o
-        Ae = np.hstack(parts) if parts else np.zeros((y.size, 0))
+        Ae = np.hstack(parts) if parts else np.zeros((len(y), 0))
         return Ab, Ae, y  # type: ignore[return-value]
+
+    def _reaction_basis(self, react: np.ndarray, rkey: bytes | None, seg: str) -> np.ndarray:
+        """Orthonormal basis of the filtered arm-row impulses at the reaction intervals of ``seg``, (2 m, r).
+
+        The span of the free reactions' filtered rows: projecting a column onto its
+        complement fits one free arm torque per reaction interval and removes it.
+        """
+        key = ("rbasis", rkey, seg)
+        if key not in self._cache:
+            prep = self.ctx.prepared
+            sl = prep.segment_slices()[0 if seg == "train" else 1]
+            idx = react[(react >= sl.start) & (react < sl.stop)]
+            X = np.zeros((prep.n, idx.size))
+            X[idx, np.arange(idx.size)] = 1.0
+            F = prep.filtered(X, seg)
+            Z = np.zeros((F.shape[0] * 2, idx.size))
+            Z[0::2] = F
+            if idx.size:
+                U, sv, _ = np.linalg.svd(Z, full_matrices=False)
+                Q = U[:, sv > 1e-6 * sv.max()]
+            else:
+                Q = np.zeros((Z.shape[0], 0))
+            self._cache[key] = (Q, None, None)  # type: ignore[assignment]
+        return self._cache[key][0]  # type: ignore[return-value]
 
     def _effect_rows(
         self, active: Active, react: np.ndarray | None, seg: str
@@ -338,29 +441,37 @@ class Fitter:
                 off[react, 0] = 0.0
         fc = prep.filtered(cols, seg)
         E = -fc.reshape(fc.shape[0] * 2, fc.shape[2])
-        return E, None if off is None else prep.filtered(off, seg).reshape(-1)
+        o = None if off is None else prep.filtered(off, seg).reshape(-1)
+        if react is not None:
+            Q = self._reaction_basis(react, react.tobytes(), seg)
+            E = E - Q @ (Q.T @ E)
+            o = None if o is None else o - Q @ (Q.T @ o)
+        return E, o
+
+    def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
+        """Independent samples of ``seg`` that the free reactions of ``active`` remove (both joints) [-].
+
+        ``2 B`` per second of reaction intervals (``B`` the filter's noise bandwidth),
+        at least one per run of consecutive intervals: a rest shorter than the
+        filter's resolution still removes one.
+        """
+        react = self._reaction(active)
+        if react is None:
+            return 0.0
+        prep = self.ctx.prepared
+        kept = prep.kept(seg)
+        idx = react[(react >= kept.min()) & (react <= kept.max())] if kept.size else react[:0]
+        if idx.size == 0:
+            return 0.0
+        starts = np.flatnonzero(np.diff(idx) > 1) + 1
+        lengths = np.diff(np.concatenate(([0], starts, [idx.size])))
+        per = 2.0 * prep.noise_bandwidth * prep.ts
+        return float(np.sum(np.maximum(lengths * per, 1.0)))
 
     def _reaction(self, active: list[Active]) -> np.ndarray | None:
         idx = [a.effect.reaction_intervals(self.ctx) for a in active]
         found: list[np.ndarray] = [i for i in idx if i is not None]
         return np.unique(np.concatenate(found)) if found else None
-
-    def _stuck_regressor(self, react: np.ndarray, rkey: bytes | None) -> np.ndarray:
-        """Interval regressor of the base parameters with the arm's rate zero at the stuck samples, (n, 2, nb)."""
-        key = ("stuck", rkey)
-        if key not in self._cache:
-            prep, reg = self.ctx.prepared, self.ctx.regressor
-            in_react = np.zeros(prep.n + 1, dtype=bool)
-            in_react[react] = True
-            in_react[react + 1] = True
-            rest = rest_samples(prep)
-            v0 = prep.v.copy()
-            v0[rest[in_react[rest]], 0] = 0.0
-            P = reg.momentum(prep.q, v0)
-            H = reg.lagrangian_force(prep.q, v0)
-            phi0 = interval_balance(P, H, prep.ts)
-            self._cache[key] = (phi0[:, :, self.ctx.bp.index], None, None)  # type: ignore[assignment]
-        return self._cache[key][0]  # type: ignore[return-value]
 
     def _solve(
         self,
@@ -372,9 +483,14 @@ class Fitter:
         lower: np.ndarray,
         upper: np.ndarray,
         rkey: bytes | None = None,
-    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """``(dbeta, c, unidentified, (W, Ginv, A))``: ``dbeta = d0 + W x_w``, ``A`` the rows of ``(x_w, c)``.
+
+        ``Ginv = (A^T A)^-1``.
+        """
         d0, W, unident = self._subspace(Ab, C, d, rkey)
-        return self._bounded(Ab, Ae, y, d0, W, lower, upper, unident)
+        dbeta, c, unident, ginv = self._bounded(Ab, Ae, y, d0, W, lower, upper, unident)
+        return dbeta, c, unident, (W, ginv, np.hstack((Ab @ W, Ae)))
 
     def _subspace(
         self, Ab: np.ndarray, C: np.ndarray, d: np.ndarray, rkey: bytes | None
@@ -414,12 +530,12 @@ class Fitter:
         lower: np.ndarray,
         upper: np.ndarray,
         unident: list[np.ndarray],
-    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], np.ndarray]:
         yy = y - Ab @ d0
         A = np.hstack((Ab @ W, Ae))
         nw = W.shape[1]
         if A.shape[1] == 0:
-            return d0, np.zeros(0), unident
+            return d0, np.zeros(0), unident, np.zeros((0, 0))
         cn = np.linalg.norm(A, axis=0)
         cn[cn == 0] = 1.0
         lo = np.concatenate((np.full(nw, -np.inf), lower)) * cn
@@ -442,4 +558,5 @@ class Fitter:
         else:
             x = lsq_linear(R, z, bounds=(lo, hi), method="bvls").x
         x = x / cn
-        return d0 + W @ x[:nw], x[nw:], unident
+        ginv = np.linalg.pinv(G, rcond=1e-12, hermitian=True) / np.outer(cn, cn)
+        return d0 + W @ x[:nw], x[nw:], unident, ginv

@@ -24,9 +24,10 @@ exact zero-order hold of the input):
    inertial parameters, its regressor is ``Phi_k`` (per joint, N m per unit
    parameter).
 3. Filter every interval series (``Phi``, the torque and each effect's columns)
-   with the *same* zero-phase low-pass ``F`` (Butterworth, ``cutoff``), separately
-   on the training and the held-out segment, and drop ``edge`` seconds at the
-   ends of each segment.
+   with the *same* zero-phase low-pass ``F`` (4th-order Butterworth at ``cutoff``,
+   2.5 Hz), separately on the training and the held-out segment, and drop ``edge``
+   seconds at the ends of each segment. ``F`` runs on the running sum of the series,
+   and the result is differenced (:meth:`Prepared.filtered`).
 
 The torque residual (N m, per joint) is
 
@@ -35,8 +36,8 @@ The torque residual (N m, per joint) is
 the filtered measured torque (``tau_pend = 0``) minus the filtered torque the
 model needs along the measured motion. ``torque_rmse_*`` is its RMS on the
 held-out segment. On a clean simulated log at 1600/4000 counts per revolution
-and 200 Hz the floor is 0.31 % of the RMS commanded torque
-(docs/identification.md).
+and 200 Hz the floor is 0.08 to 0.2 % of the RMS commanded torque over excitation
+seeds 0 to 5 (docs/identification.md, "Accuracy at the floor").
 """
 
 from __future__ import annotations
@@ -68,17 +69,22 @@ class RegressionConfig:
         smooth_order: order of the angle smoother.
         friction_cutoff: corner frequency of the smoother of the velocity that friction
             features use (its sign must be right near reversals) [Hz].
-        edge: seconds dropped at both ends of each filtered segment; None for ``1.5 / cutoff``.
+        edge: seconds dropped at both ends of each filtered segment; None for ``0.75 / cutoff``.
         holdout: the final fraction of the log kept for evaluation.
+        integrated: apply ``F`` to the running sum of an interval series and difference the
+            result (the same filter inside a segment; at its ends the start-up transient is
+            set by the smooth sum, not by one noisy interval); False filters the series
+            directly, the earlier form, kept so that ``bench/identify.py --steps`` can measure it.
     """
 
-    cutoff: float = 3.0  # [Hz]
-    filter_order: int = 2
+    cutoff: float = 2.5  # [Hz]
+    filter_order: int = 4
     smooth_cutoff: float = 25.0  # [Hz]
     smooth_order: int = 4
     friction_cutoff: float = 8.0  # [Hz]
     edge: float | None = None  # [s]
     holdout: float = 0.3  # [-]
+    integrated: bool = True
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.cutoff) and self.cutoff > 0):
@@ -94,7 +100,7 @@ class RegressionConfig:
 
     def edge_seconds(self) -> float:
         """Seconds dropped at each segment end [s]."""
-        return 1.5 / self.cutoff if self.edge is None else float(self.edge)
+        return 0.75 / self.cutoff if self.edge is None else float(self.edge)
 
 
 def rates(q: np.ndarray, ts: float) -> np.ndarray:
@@ -112,6 +118,23 @@ def _smooth(q: np.ndarray, ts: float, cutoff: float, order: int) -> np.ndarray:
     sos = signal.butter(order, wc, fs=fs, output="sos")
     out: np.ndarray = signal.sosfiltfilt(sos, q, axis=0)
     return out
+
+
+def filter_sos(config: RegressionConfig, ts: float) -> np.ndarray:
+    """The residual filter ``F`` of ``config`` at the sample period ``ts``, as second-order sections."""
+    out: np.ndarray = signal.butter(
+        config.filter_order, min(config.cutoff, 0.45 / ts), fs=1.0 / ts, output="sos"
+    )
+    return out
+
+
+def noise_bandwidth(config: RegressionConfig, ts: float) -> float:
+    """Noise-equivalent bandwidth of the zero-phase filter ``F``, ``B = int_0^{fs/2} |H(f)|^4 df`` [Hz].
+
+    See :attr:`Prepared.noise_bandwidth`.
+    """
+    f, h = signal.sosfreqz(filter_sos(config, ts), worN=8192, fs=1.0 / ts)
+    return float(np.trapezoid(np.abs(h) ** 4, f))
 
 
 @dataclass
@@ -154,11 +177,22 @@ class Prepared:
     @cached_property
     def sos(self) -> np.ndarray:
         """The residual filter ``F`` as second-order sections (designed once)."""
-        fs = 1.0 / self.ts
-        out: np.ndarray = signal.butter(
-            self.config.filter_order, min(self.config.cutoff, 0.45 * fs), fs=fs, output="sos"
-        )
-        return out
+        return filter_sos(self.config, self.ts)
+
+    @cached_property
+    def noise_bandwidth(self) -> float:
+        """Noise-equivalent bandwidth of the zero-phase filter ``F``, ``B = int_0^{fs/2} |H(f)|^4 df`` [Hz].
+
+        ``|H|^4`` because ``F`` runs forward and backward; for a Butterworth of order ``n`` at
+        ``f_c``, ``B = (2n - 1) / (2n) * (pi / 2n) / sin(pi / 2n) * f_c`` (0.83 f_c for n = 2,
+        0.90 f_c for n = 4). A filtered series of duration ``T`` holds about ``2 B T``
+        independent samples.
+        """
+        return noise_bandwidth(self.config, self.ts)
+
+    def n_independent(self, m: int) -> float:
+        """Independent samples in ``m`` filtered intervals of one joint, ``2 B m Ts`` [-]."""
+        return 2.0 * self.noise_bandwidth * m * self.ts
 
     def segment_slices(self) -> tuple[slice, slice]:
         """Interval slices of the training and the held-out segment (before edge removal)."""
@@ -174,8 +208,17 @@ class Prepared:
     def filtered(self, x: np.ndarray, segment: str) -> np.ndarray:
         """``F`` applied to the interval series ``x`` (n, ...) on one segment, edges dropped."""
         sl = self.segment_slices()[0 if segment == "train" else 1]
-        seg = np.asarray(x, dtype=float)[sl]
-        y = signal.sosfiltfilt(self.sos, seg, axis=0)
+        return self.filter_piece(np.asarray(x, dtype=float)[sl])
+
+    def filter_piece(self, seg: np.ndarray) -> np.ndarray:
+        """``F`` on the intervals of one continuous piece (m, ...), its ``edge`` seconds dropped at both ends."""
+        # F commutes with the difference: filter the running sum (an impulse, smooth) and difference it,
+        # so that the filter's start-up transient is set by the smooth sum, not by a noisy first interval
+        if self.config.integrated:
+            s = np.concatenate((np.zeros((1,) + seg.shape[1:]), np.cumsum(seg, axis=0)))
+            y = np.diff(signal.sosfiltfilt(self.sos, s, axis=0), axis=0)
+        else:
+            y = signal.sosfiltfilt(self.sos, seg, axis=0)
         e = int(round(self.config.edge_seconds() / self.ts))
         out: np.ndarray = y[e : seg.shape[0] - e]
         return out

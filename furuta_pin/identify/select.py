@@ -8,15 +8,20 @@ smallest *held-out* residual is added if
 * the F-test on the held-out residual sums of squares rejects "no improvement" at
   ``alpha``: ``F = ((RSS0 - RSS1) / k) / (RSS1 / (n_eff - k))`` with ``k`` the effect's
   parameters (linear and nonlinear) and ``n_eff`` the number of independent samples
-  of the filtered residual, ``n_eff = 2 B T`` per joint with ``B = 0.83 f_c`` the
-  noise-equivalent bandwidth of the zero-phase second-order filter and ``T`` the
-  held-out duration; and
+  of the filtered residual, ``n_eff = 2 B T`` per joint with ``B`` the
+  noise-equivalent bandwidth of the zero-phase filter (:attr:`.regression.Prepared.noise_bandwidth`) and
+  ``T`` the held-out duration; and
 * the held-out RSS falls by at least ``min_gain`` (relative): a statistically
   detectable but negligible effect is not reported; and
-* its parameters are physical (:meth:`Effect.implausible`).
+* its parameters are physical (:meth:`Effect.implausible`); and
+* the 95 % confidence region of its linear coefficients (the regression covariance
+  of :class:`.fit.FitResult`, with the filtered residual's independent-sample count)
+  excludes zero.
 
-The loop repeats until no candidate qualifies; then the nonlinear settings of the
-chosen effects are refined once more jointly (coordinate descent).
+When no single candidate qualifies, the best pair among the round's three largest
+held-out F statistics is tried under the same rules (:func:`_pair`). The loop repeats until
+no candidate or pair qualifies; then the nonlinear settings of the chosen effects are
+refined once more jointly (coordinate descent).
 """
 
 from __future__ import annotations
@@ -80,12 +85,11 @@ class Selection:
     improvements: list[float] = field(default_factory=list)
 
 
-def n_effective(fitter: Fitter) -> float:
-    """Independent samples of the filtered held-out residual, both joints [-]."""
+def n_effective(fitter: Fitter, segment: str = "holdout") -> float:
+    """Independent samples of the filtered residual of one segment, both joints: ``2 B T`` per joint [-]."""
     prep = fitter.ctx.prepared
-    m = fitter._phi["holdout"].shape[0]
-    out: float = 2.0 * 2.0 * 0.83 * prep.config.cutoff * m * prep.ts
-    return out
+    m = fitter._phi[segment].shape[0]
+    return 2.0 * prep.n_independent(m)
 
 
 def fit_effect(fitter: Fitter, base: list[Active], effect: Effect) -> FitResult:
@@ -111,19 +115,89 @@ def _k(effect: Effect, fit: FitResult) -> int:
     return effect.n_params(fit.coeffs[-1])
 
 
-def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: int) -> tuple[float, float, float]:
+def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: float) -> tuple[float, float, float]:
     """The held-out F-test of ``fit1`` against ``fit0`` with ``k`` added parameters.
+
+    The independent samples that ``fit1``'s free rest reactions remove
+    (:meth:`.fit.Fitter.reaction_dof`) beyond ``fit0``'s count as added parameters.
 
     Returns:
         ``(F, p_value, gain)``, ``gain`` the relative fall of the held-out RSS.
     """
     rss0, rss1 = fit0.rss_holdout, fit1.rss_holdout
     gain = (rss0 - rss1) / rss0 if rss0 > 0 else 0.0
-    n_par = len(fit1.beta) + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs))
+    # free reactions of a friction effect's rest intervals are parameters of the held-out fit too
+    nuisance0, nuisance1 = fitter.reaction_dof(fit0.active), fitter.reaction_dof(fit1.active)
+    k = k + max(nuisance1 - nuisance0, 0.0)
+    n_par = len(fit1.beta) + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs)) + nuisance1
     dof = max(n_effective(fitter) - n_par, 1.0)
     f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
     p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
     return float(f), p, float(gain)
+
+
+CONFIDENCE = 0.95  # [-] level of the coefficients' confidence region an effect must exclude zero from
+
+
+def _includes_zero(fit: FitResult) -> str | None:
+    """Why the last effect of ``fit`` is not supported: its coefficients' 95 % region contains zero, or None.
+
+    For one coefficient that is ``|c| < 1.96 se``; for ``k`` coefficients the Wald
+    statistic ``c^T Cov^-1 c`` below ``chi2_k(0.95)``.
+    """
+    k = fit.coeffs[-1].size
+    if k == 0:
+        return None
+    w = fit.wald(len(fit.active) - 1)
+    limit = float(stats.chi2.ppf(CONFIDENCE, k))
+    if w < limit:
+        return f"its {CONFIDENCE:.0%} confidence region includes zero (Wald {w:.3g} < {limit:.3g})"
+    return None
+
+
+PAIR_CANDIDATES = 3  # [-] the candidates of a round with the largest held-out F statistic tried in pairs
+
+
+def _pair(
+    fitter: Fitter, current: FitResult, steps: list[Step], pool: list[Effect], cfg: SelectionConfig
+) -> tuple[Step, Step] | None:
+    """Two effects that qualify together when no single one does, or None.
+
+    Effects that act on the same rows can each look insignificant alone (a torque gain
+    fitted without the encoder offset and the tilt that share its rows comes out biased
+    and worse on held-out data) and be clearly significant together. Among the
+    :data:`PAIR_CANDIDATES` plausible candidates of the round with the largest held-out
+    F statistic, every pair is fitted jointly; the best pair by held-out RSS is returned if
+    it passes the same F-test with both effects' parameters counted, the same gain
+    threshold, and both effects' confidence regions exclude zero.
+    """
+    by_name = {e.name: e for e in pool}
+    # ranked by the F statistic, not the raw gain: a friction effect's free rest reactions lower the
+    # held-out RSS by themselves, and the F-test counts them (significance)
+    top = sorted(
+        (s for s in steps if s.rejected is None or "confidence" in s.rejected),
+        key=lambda s: -s.f_stat if np.isfinite(s.f_stat) else -np.inf,
+    )
+    names = [s.name for s in top[:PAIR_CANDIDATES]]
+    best: tuple[Step, Step] | None = None
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            ea, eb = by_name[a], by_name[b]
+            one = fit_effect(fitter, current.active, ea)
+            two = fit_effect(fitter, one.active, eb)
+            k = _k(ea, one) + _k(eb, two)
+            f, p, gain = significance(fitter, current, two, k)
+            why = ea.implausible(two.params[-2]) or eb.implausible(two.params[-1]) or _includes_zero(two)
+            if why is None:
+                sub = FitResult(**{**two.__dict__})
+                sub.active, sub.coeffs, sub.coeff_cov = two.active[:-1], two.coeffs[:-1], two.coeff_cov[:-1]
+                why = _includes_zero(sub)
+            logger.info("  pair %s + %s: gain %6.3f  F %8.3g  p %.2g %s", a, b, gain, f, p, why or "")
+            if why is None and p < cfg.alpha and gain >= cfg.min_gain:
+                if best is None or two.rss_holdout < best[1].fit.rss_holdout:
+                    first = Step(a, one, float("nan"), float("nan"), float("nan"))
+                    best = (first, Step(b, two, f, p, gain))
+    return best
 
 
 def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None = None) -> Selection:
@@ -137,7 +211,7 @@ def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None
         for effect in pool:
             r = fit_effect(fitter, current.active, effect)
             f, p, gain = significance(fitter, current, r, _k(effect, r))
-            why = effect.implausible(r.params[-1])
+            why = effect.implausible(r.params[-1]) or _includes_zero(r)
             steps.append(Step(effect.name, r, f, p, gain, why))
         out.rounds.append(steps)
         eligible = [
@@ -153,7 +227,17 @@ def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None
                 s.rejected or "",
             )
         if not eligible:
-            break
+            pair = _pair(fitter, current, steps, pool, cfg)
+            if pair is None:
+                break
+            first, second = pair
+            out.rounds.append([second])
+            out.improvements.append(current.combined_holdout() - first.fit.combined_holdout())
+            out.improvements.append(first.fit.combined_holdout() - second.fit.combined_holdout())
+            current = second.fit
+            pool = [e for e in pool if e.name not in (first.name, second.name)]
+            logger.info("added the pair %s + %s", first.name, second.name)
+            continue
         best = min(eligible, key=lambda s: s.fit.rss_holdout)
         out.improvements.append(current.combined_holdout() - best.fit.combined_holdout())
         current = best.fit
