@@ -116,7 +116,13 @@ def test_sim_runs_the_saved_model(
 def test_validate_on_second_log(
     saved: tuple[Path, dict], logs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """``--validate`` fits nothing; its arm error on a second log is within 10 % of the first's error_after."""
+    """``--validate`` fits nothing; on a second log its arm error is within 10 % of a fresh fit's on that log.
+
+    The reference is the second log's own ``error_after`` (the best the model class does there), not the
+    first log's: at these lengths the held-out floor itself differs from log to log (1.18e-5 to 2.54e-5
+    N m over seeds 3-7 for the same 8 s plant, about 10 independent held-out samples), so no model could
+    be within 10 % of another log's floor. The saved model must also be no worse than the URDF as given.
+    """
     report = tmp_path / "v.json"
     assert (
         main([str(logs[1]), "--model", str(saved[0]), "--validate", "--report", str(report), "--no-sim"]) == 0
@@ -124,9 +130,14 @@ def test_validate_on_second_log(
     out = capsys.readouterr().out
     assert "nothing fitted" in out and out.strip().splitlines()[-1] == f"wrote report: {report}"
     v = json.loads(report.read_text())
-    first = saved[1]["error_after"]["torque_rmse_arm"]
     assert v["mode"] == "validate"
-    assert abs(v["error_before"]["torque_rmse_arm"] - first) <= 0.1 * first
+    fresh_report = tmp_path / "fresh.json"
+    assert main([str(logs[1]), "--report", str(fresh_report), "--no-sim"]) == 0
+    capsys.readouterr()
+    fresh = json.loads(fresh_report.read_text())
+    best = fresh["error_after"]["torque_rmse_arm"]
+    assert abs(v["error_before"]["torque_rmse_arm"] - best) <= 0.1 * best
+    assert v["error_before"]["torque_rmse_arm"] < fresh["error_before"]["torque_rmse_arm"]
 
 
 def test_bad_model_inputs(
