@@ -16,15 +16,25 @@ arm row becomes ``dda = a`` and the pendulum row ``ddp = A4 x + (B4 / B3) (a - A
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from furuta_pin.controllers.base import Controller, wrap_angle
-from furuta_pin.controllers.pfl import torque_for_arm_acceleration
+from furuta_pin.controllers.base import Controller
+from furuta_pin.controllers.kernel import Kernel, njit
+from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms, pinocchio_terms
+from furuta_pin.controllers.pfl import affine_terms, arm_torque
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.model.linear import UPRIGHT, check_controllable, dlqr_gain, linearise, zoh
 
-__all__ = ["AccelerationDLQR", "acceleration_linearisation"]
+__all__ = [
+    "AccelerationDLQR",
+    "acc_dlqr_acceleration",
+    "acc_dlqr_law",
+    "acc_dlqr_torque",
+    "acceleration_linearisation",
+]
 
 
 def acceleration_linearisation(model: FurutaModel) -> tuple[np.ndarray, np.ndarray]:
@@ -39,6 +49,41 @@ def acceleration_linearisation(model: FurutaModel) -> tuple[np.ndarray, np.ndarr
     Aa[3] = A[3] - b[3] / b[2] * A[2]
     Ba[3] = b[3] / b[2]
     return Aa, Ba.reshape(4, 1)
+
+
+@njit
+def acc_dlqr_acceleration(k: np.ndarray, a: float, p: float, va: float, vp: float) -> float:
+    """``a = -K e`` [rad/s^2], ``e`` the state with the pendulum angle wrapped to [-pi, pi)."""
+    e1 = (p + math.pi) % (2.0 * math.pi) - math.pi
+    acc: float = -(k[0] * a + k[1] * e1 + k[2] * va + k[3] * vp)
+    return acc
+
+
+@njit
+def acc_dlqr_torque(
+    k: np.ndarray,
+    a: float,
+    p: float,
+    va: float,
+    vp: float,
+    m11: float,
+    m12: float,
+    m22: float,
+    h1: float,
+    h2: float,
+) -> float:
+    """The linearising arm torque [N m] (:mod:`.pfl`) of :func:`acc_dlqr_acceleration`, from ``M`` and ``h``."""
+    alpha, beta = affine_terms(m12, m22, h2)
+    return arm_torque(m11, m12, h1, alpha, beta, acc_dlqr_acceleration(k, a, p, va, vp))
+
+
+@njit
+def acc_dlqr_law(
+    prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float
+) -> float:
+    """The acceleration DLQR as a kernel: the model block (:mod:`.lumped`), then ``K`` (4)."""
+    m11, m12, m22, h1, h2 = model_terms(prm, a, p, va, vp)[:5]
+    return acc_dlqr_torque(prm[N_MODEL:], a, p, va, vp, m11, m12, m22, h1, h2)
 
 
 class AccelerationDLQR(Controller):
@@ -75,12 +120,20 @@ class AccelerationDLQR(Controller):
         return cls(model, K.reshape(-1), ts, name=name)
 
     def acceleration(self, x: np.ndarray) -> float:
-        """The commanded arm acceleration [rad/s^2]."""
-        e = np.asarray(x, dtype=float).copy()
-        e[1] = wrap_angle(float(e[1]))
-        return -float(self.K @ e)
+        """The commanded arm acceleration [rad/s^2] (:func:`acc_dlqr_acceleration`)."""
+        x = np.asarray(x, dtype=float)
+        return float(acc_dlqr_acceleration(self.K, float(x[0]), float(x[1]), float(x[2]), float(x[3])))
+
+    def kernel(self) -> Kernel | None:
+        """The law as a compiled kernel (:func:`acc_dlqr_law`); ``None`` when the closed form is not exact."""
+        block = model_block(self.model)
+        if block is None:
+            return None
+        return Kernel(acc_dlqr_law, np.append(block, self.K), (self.name, self.name), name=self.name)
 
     def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque [N m]: the linearising torque of :meth:`acceleration`."""
+        """Arm torque [N m]: :func:`acc_dlqr_torque` on Pinocchio's ``M`` and ``h``."""
         x = np.asarray(x, dtype=float)
-        return torque_for_arm_acceleration(self.model, x, self.acceleration(x))
+        m11, m12, m22, h1, h2 = pinocchio_terms(self.model, x)[:5]
+        xs = (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
+        return float(acc_dlqr_torque(self.K, *xs, m11, m12, m22, h1, h2))

@@ -51,8 +51,10 @@ from furuta_pin.controllers.kernel import (
     MEM_MODE,
     MEM_T_CATCH,
     MEM_TARGET,
+    N_MEM,
     Kernel,
     has_numba,
+    initial_memory,
     kernel_of,
     njit,
 )
@@ -163,10 +165,13 @@ _COMPOSED: dict[tuple[Law, Law], Law] = {}
 
 
 def supervisor_law(swing: Law, stabiliser: Law) -> Law:
-    """The supervisor's kernel composed of two stateless kernels (compiled once per pair).
+    """The supervisor's kernel composed of two kernels (compiled once per pair); the stabiliser is stateless.
 
-    Its parameters are ``(switching (N_SWITCH), n, swing params (n), stabiliser params)``; the
-    stabiliser sees the state minus the caught upright and arm reference, as :class:`Supervisor`.
+    Its parameters are ``(switching (N_SWITCH), n, swing params (n), m, swing reset memory (m),
+    stabiliser params)``: the swing-up's own memory (an energy integral) sits after the shared slots,
+    ``mem[N_MEM:N_MEM + m]``, and is set back to its reset values when the pendulum falls, as
+    :class:`Supervisor` resets the swing-up. The stabiliser sees the state minus the caught upright
+    and arm reference, as :class:`Supervisor`.
     """
     key = (swing, stabiliser)
     if key not in _COMPOSED:
@@ -174,10 +179,15 @@ def supervisor_law(swing: Law, stabiliser: Law) -> Law:
         def law(
             prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float
         ) -> float:
-            supervise(prm, mem, t, a, p, va, vp)
+            event = supervise(prm, mem, t, a, p, va, vp)
             n = int(prm[N_SWITCH])
+            start = N_SWITCH + 2 + n
+            m = int(prm[start - 1])
+            if event & 1:
+                for i in range(m):
+                    mem[N_MEM + i] = prm[start + i]
             if mem[MEM_MODE] == 1.0:
-                rest = prm[N_SWITCH + 1 + n :]
+                rest = prm[start + m :]
                 return stabiliser(rest, mem, t, a - mem[MEM_ARM_TARGET], p - mem[MEM_TARGET], va, vp)
             return swing(prm[N_SWITCH + 1 : N_SWITCH + 1 + n], mem, t, a, p, va, vp)
 
@@ -502,17 +512,39 @@ class Supervisor(Controller):
         self.t_catch = float(mem[MEM_T_CATCH]) if caught else None
 
     def kernel(self) -> Kernel | None:
-        """The supervisor as one compiled kernel, when both its laws have stateless kernels (else ``None``)."""
+        """The supervisor as one compiled kernel (``None`` unless both laws have kernels, the stabiliser stateless).
+
+        The swing-up's own memory follows the shared slots; its reset values are those of a fresh
+        copy of the swing-up's kernel memory after :meth:`Controller.reset`.
+        """
         sw, st = kernel_of(self.swing_up), kernel_of(self.stabiliser)
-        if sw is None or st is None or sw.restore is not None or st.restore is not None:
+        if sw is None or st is None or st.restore is not None:
             return None
-        prm = np.concatenate((self._switch_params(), [float(sw.params.size)], sw.params, st.params))
+        own = sw.initial()[N_MEM:]
+        fresh = own
+        if sw.restore is not None:
+            saved = sw.initial()
+            self.swing_up.reset()
+            fresh_kernel = kernel_of(self.swing_up)
+            fresh = own if fresh_kernel is None else fresh_kernel.initial()[N_MEM:]
+            sw.restore(saved)
+        prm = np.concatenate(
+            (self._switch_params(), [float(sw.params.size)], sw.params, [float(own.size)], fresh, st.params)
+        )
+        restore_swing = sw.restore
+
+        def restore(mem: np.ndarray) -> None:
+            self._restore(mem)
+            if restore_swing is not None:
+                restore_swing(mem)
+
         return Kernel(
             supervisor_law(sw.law, st.law),
             prm,
             ("swing_up", "balance"),
-            restore=self._restore,
+            restore=restore,
             name=self.name,
+            memory=np.concatenate((initial_memory(), own)),
         )
 
     def reset(self) -> None:

@@ -60,13 +60,15 @@ import math
 import numpy as np
 
 from furuta_pin.controllers.base import Controller
-from furuta_pin.controllers.pfl import torque_for_arm_acceleration
+from furuta_pin.controllers.kernel import N_MEM, Kernel, initial_memory, njit
+from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms
+from furuta_pin.controllers.pfl import affine_terms, arm_torque
 from furuta_pin.controllers.scales import RigScales
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.validate import require_number
 
-__all__ = ["ASTROM_UNITS", "AstromFurutaSwingUp"]
+__all__ = ["ASTROM_UNITS", "AstromFurutaSwingUp", "astrom_law", "astrom_torque"]
 
 #: The largest magnitude of the energy integral [m1 g l1].
 INTEGRAL_CLAMP = 0.15
@@ -91,6 +93,118 @@ ASTROM_UNITS: dict[str, float] = {
     "kd_w0": 0.42,
     "ki_w0": 0.08,
 }
+
+#: The law's settings in the parameter vector: ``(k, a_max, E_0, kp_arm, kd_arm, ki, coupled, torque_limit,
+#: M11(0), M22(0), m1 g l1)``.
+N_ASTROM = 11
+
+#: The law's memory after the shared slots (:mod:`.kernel`): the energy integral and the time of the
+#: last sample (``-inf`` before the first).
+MEM_INTEGRAL, MEM_T_LAST = N_MEM, N_MEM + 1
+
+
+@njit
+def astrom_acceleration(
+    g: np.ndarray,
+    mem: np.ndarray,
+    t: float,
+    a: float,
+    p: float,
+    va: float,
+    vp: float,
+    m11: float,
+    m12: float,
+    m22: float,
+    h1: float,
+    h2: float,
+    drop: float,
+) -> float:
+    """The commanded arm acceleration [rad/s^2] of the swing-up (module docstring), before the torque clip.
+
+    Args:
+        g: the settings (:data:`N_ASTROM`, see there).
+        mem: the memory; ``mem[MEM_INTEGRAL]`` and ``mem[MEM_T_LAST]`` are advanced to ``t`` [s]
+            (``t`` nan: the integral is not advanced).
+        t: the time [s].
+        a: arm angle [rad].
+        p: pendulum angle [rad].
+        va: arm rate [rad/s].
+        vp: pendulum rate [rad/s].
+        m11: ``M11`` at the state [kg m^2].
+        m12: ``M12`` [kg m^2].
+        m22: ``M22`` [kg m^2].
+        h1: ``h1`` of ``M qdd + h = (tau, 0)`` [N m].
+        h2: ``h2`` [N m].
+        drop: ``V(a, p) - V(a, 0)`` [J] (the coupled law's potential).
+    """
+    k, a_max, e0, kp, kd, ki, coupled = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
+    m11_up, m22_0, mgl = g[8], g[9], g[10]
+    if coupled != 0.0:
+        d11 = m11 - m11_up
+        energy = 0.5 * m22 * vp**2 + drop - 0.5 * d11 * va**2
+        s = m12 * vp
+    else:
+        energy = 0.5 * m22_0 * vp**2 + mgl * (math.cos(p) - 1.0)
+        s = vp * math.cos(p)
+    err = (energy - e0 * mgl) / mgl
+    if not math.isnan(t):
+        last = mem[MEM_T_LAST]
+        if ki > 0.0 and last != -math.inf and t > last and abs(err) < INTEGRAL_BAND:
+            mem[MEM_INTEGRAL] += ki * err * (t - last)
+            mem[MEM_INTEGRAL] = max(-INTEGRAL_CLAMP, min(INTEGRAL_CLAMP, mem[MEM_INTEGRAL]))
+        mem[MEM_T_LAST] = t
+        err += mem[MEM_INTEGRAL]
+    sign = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
+    if sign == 0.0 and err < 0.0 and vp == 0.0:
+        sign = 1.0  # at rest below the target, kick in a fixed direction to start
+    arm = -kp * a - kd * va
+    if coupled != 0.0:  # the energy term saturates on its own: the arm PD cannot overrule it
+        acc = max(-a_max, min(a_max, k * err * sign)) + arm
+    else:
+        acc = k * err * sign + arm
+    return max(-a_max, min(a_max, acc))
+
+
+@njit
+def astrom_torque(
+    g: np.ndarray,
+    mem: np.ndarray,
+    t: float,
+    a: float,
+    p: float,
+    va: float,
+    vp: float,
+    m11: float,
+    m12: float,
+    m22: float,
+    h1: float,
+    h2: float,
+    drop: float,
+) -> float:
+    """The arm torque [N m] of the swing-up: :func:`astrom_acceleration`, clipped to the torque limit.
+
+    The arguments are :func:`astrom_acceleration`'s; the acceleration is imposed by the collocated
+    linearising torque (:mod:`.pfl`), clipped to :data:`TORQUE_SHARE` of ``g[7]``.
+    """
+    acc = astrom_acceleration(g, mem, t, a, p, va, vp, m11, m12, m22, h1, h2, drop)
+    limit = g[7]
+    alpha, beta = affine_terms(m12, m22, h2)
+    if math.isinf(limit):
+        return arm_torque(m11, m12, h1, alpha, beta, acc)
+    tau0 = arm_torque(m11, m12, h1, alpha, beta, 0.0)
+    inertia = arm_torque(m11, m12, h1, alpha, beta, 1.0) - tau0  # M11 - M12^2/M22 > 0
+    room = TORQUE_SHARE * limit
+    acc = max((-room - tau0) / inertia, min((room - tau0) / inertia, acc))
+    return tau0 + inertia * acc
+
+
+@njit
+def astrom_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float) -> float:
+    """The swing-up as a kernel: the model block (:mod:`.lumped`), then the settings (:data:`N_ASTROM`)."""
+    m11, m12, m22, h1, h2, energy = model_terms(prm, a, p, va, vp)[:6]
+    kin = 0.5 * (m11 * va * va + 2.0 * m12 * va * vp + m22 * vp * vp)
+    drop = energy - kin - model_terms(prm, a, 0.0, 0.0, 0.0)[5]
+    return astrom_torque(prm[N_MODEL:], mem, t, a, p, va, vp, m11, m12, m22, h1, h2, drop)
 
 
 class AstromFurutaSwingUp(Controller):
@@ -205,44 +319,66 @@ class AstromFurutaSwingUp(Controller):
 
     def reset(self) -> None:
         """Clear the energy integral."""
-        self._integral = 0.0
-        self._t: float | None = None
+        self._mem = np.append(initial_memory(), (0.0, -math.inf))
 
-    def _integrate(self, t: float, err: float) -> float:
-        """``ki int err dt`` (normalised, clamped), advanced to ``t`` [s] by the rectangle rule."""
-        if self.ki > 0.0 and self._t is not None and t > self._t and abs(err) < INTEGRAL_BAND:
-            self._integral += self.ki * err * (t - self._t)
-            self._integral = max(-INTEGRAL_CLAMP, min(INTEGRAL_CLAMP, self._integral))
-        self._t = t
-        return self._integral
+    @property
+    def integral(self) -> float:
+        """The energy integral ``ki int err dt`` [m1 g l1] (normalised, clamped)."""
+        return float(self._mem[MEM_INTEGRAL])
+
+    def _settings(self) -> np.ndarray:
+        """The law's settings vector (:data:`N_ASTROM`)."""
+        return np.array(
+            (
+                self.k,
+                self.a_max,
+                self.e_margin,
+                self.kp_arm,
+                self.kd_arm,
+                self.ki,
+                1.0 if self.coupled else 0.0,
+                self.torque_limit,
+                self._m11_up,
+                self._m22,
+                self._mgl,
+            )
+        )
+
+    def _terms(self, x: np.ndarray) -> tuple[float, float, float, float, float, float]:
+        """``(M11, M12, M22, h1, h2, V(a, p) - V(a, 0))`` from Pinocchio at ``x``."""
+        q, v = x[:2], x[2:]
+        M = self.model.mass_matrix(q)
+        h = self.model.nonlinear_effects(q, v)
+        drop = self.model.potential_energy(q) - self.model.potential_energy(np.array((q[0], 0.0)))
+        return float(M[0, 0]), float(M[0, 1]), float(M[1, 1]), float(h[0]), float(h[1]), float(drop)
 
     def arm_acceleration(self, x: np.ndarray, t: float | None = None) -> float:
         """The commanded arm acceleration [rad/s^2] (``t`` [s] advances the energy integral)."""
-        if self.coupled:
-            energy, s = self._jacobi(x)
-        else:
-            energy, s = self.pendulum_energy(x), float(x[3]) * math.cos(float(x[1]))
-        err = (energy - self.target_energy) / self._mgl
-        if t is not None:
-            err += self._integrate(t, err)
-        sign = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
-        if sign == 0.0 and err < 0.0 and float(x[3]) == 0.0:
-            sign = 1.0  # at rest below the target, kick in a fixed direction to start
-        arm = -self.kp_arm * float(x[0]) - self.kd_arm * float(x[2])
-        if self.coupled:  # the energy term saturates on its own: the arm PD cannot overrule it
-            a = max(-self.a_max, min(self.a_max, self.k * err * sign)) + arm
-        else:
-            a = self.k * err * sign + arm
-        return max(-self.a_max, min(self.a_max, a))
+        x = np.asarray(x, dtype=float)
+        tt = math.nan if t is None else float(t)
+        args = (float(x[0]), float(x[1]), float(x[2]), float(x[3]), *self._terms(x))
+        return float(astrom_acceleration(self._settings(), self._mem, tt, *args))
+
+    def kernel(self) -> Kernel | None:
+        """The law as a compiled kernel (:func:`astrom_law`), its integral in the memory; ``None``: no closed form."""
+        block = model_block(self.model)
+        if block is None:
+            return None
+        return Kernel(
+            astrom_law,
+            np.append(block, self._settings()),
+            (self.name, self.name),
+            restore=self._restore,
+            name=self.name,
+            memory=self._mem.copy(),
+        )
+
+    def _restore(self, mem: np.ndarray) -> None:
+        """Take the integral and the last sample time from a kernel memory vector."""
+        self._mem[MEM_INTEGRAL : MEM_T_LAST + 1] = mem[MEM_INTEGRAL : MEM_T_LAST + 1]
 
     def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque [N m]."""
+        """Arm torque [N m]: :func:`astrom_torque` on Pinocchio's ``M``, ``h`` and potential."""
         x = np.asarray(x, dtype=float)
-        a = self.arm_acceleration(x, t)
-        if math.isinf(self.torque_limit):
-            return torque_for_arm_acceleration(self.model, x, a)
-        tau0 = torque_for_arm_acceleration(self.model, x, 0.0)
-        inertia = torque_for_arm_acceleration(self.model, x, 1.0) - tau0  # M11 - M12^2/M22 > 0
-        room = TORQUE_SHARE * self.torque_limit
-        a = max((-room - tau0) / inertia, min((room - tau0) / inertia, a))
-        return tau0 + inertia * a
+        args = (float(x[0]), float(x[1]), float(x[2]), float(x[3]), *self._terms(x))
+        return float(astrom_torque(self._settings(), self._mem, float(t), *args))

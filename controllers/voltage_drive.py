@@ -11,12 +11,46 @@ on the QUBE-Servo 2, against a 2 ms sample). The simulator clips ``V`` to the am
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import cast
+
 import numpy as np
 
 from furuta_pin.controllers.base import Controller, Wrapper
+from furuta_pin.controllers.kernel import Kernel, has_numba, kernel_of
 from furuta_pin.model.declared import Motor
 
-__all__ = ["VoltageCommand"]
+__all__ = ["VoltageCommand", "voltage_law"]
+
+#: A kernel law ``law(prm, mem, t, a, p, da, dp) -> u`` (see :mod:`.kernel`).
+Law = Callable[..., float]
+
+_COMPOSED: dict[Law, Law] = {}
+
+
+def voltage_law(inner: Law) -> Law:
+    """The voltage command around a torque kernel (compiled once per inner law).
+
+    Its parameters are ``(R / km, km, slot, inner params)``: the voltage ``(R / km) tau + km w`` of the
+    inner torque ``tau`` at the arm rate ``w``, with ``tau`` kept in ``mem[slot]`` (after the inner
+    kernel's memory) as :attr:`VoltageCommand.torque`.
+    """
+    if inner not in _COMPOSED:
+
+        def law(
+            prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float
+        ) -> float:
+            torque = inner(prm[3:], mem, t, a, p, va, vp)
+            mem[int(prm[2])] = torque
+            return prm[0] * torque + prm[1] * va
+
+        if has_numba():
+            import numba
+
+            _COMPOSED[inner] = cast(Law, numba.njit(law))
+        else:
+            _COMPOSED[inner] = law
+    return _COMPOSED[inner]
 
 
 class VoltageCommand(Wrapper):
@@ -35,6 +69,30 @@ class VoltageCommand(Wrapper):
         self.motor = motor
         self.name = inner.name
         self.torque = 0.0
+
+    def kernel(self) -> Kernel | None:
+        """The wrapper as one compiled kernel around the inner one (:func:`voltage_law`; ``None`` without)."""
+        inner = kernel_of(self.inner)
+        if inner is None:
+            return None
+        mem = inner.initial()
+        slot = mem.size
+        prm = np.concatenate(((self.motor.r / self.motor.km, self.motor.km, float(slot)), inner.params))
+        restore_inner = inner.restore
+
+        def restore(m: np.ndarray) -> None:
+            if restore_inner is not None:
+                restore_inner(m[:slot])
+            self.torque = float(m[slot])
+
+        return Kernel(
+            voltage_law(inner.law),
+            prm,
+            inner.modes,
+            restore=restore,
+            name=self.name,
+            memory=np.append(mem, self.torque),
+        )
 
     def __call__(self, t: float, x: np.ndarray) -> float:
         """The armature voltage [V] for the inner torque at the measured arm rate."""

@@ -28,6 +28,8 @@ from furuta_pin.sim.simulator import Plant, SimConfig, Simulator
 
 #: The registry entries that must have a kernel (a regression that loses one fails here).
 COMPILED = {
+    "auto",
+    "astrom",
     "textbook_window",
     "textbook",
     "textbook_fig15_8",
@@ -182,13 +184,13 @@ def test_compiled_run_reports_a_singular_law_like_the_per_sample_loop():
 
 
 def test_sim_cli_engine_option_and_summary_key(tmp_path, capsys):
-    """``--engine pinocchio`` runs the reference; the summary's ``engine`` says which ran (encoders: per sample)."""
+    """``--engine pinocchio`` runs the reference; the summary's ``engine`` says which ran (the default: compiled)."""
     import json
 
     from furuta_pin.sim.__main__ import main
 
     finals = {}
-    for engine, expected in (("pinocchio", "pinocchio"), ("compiled", "step")):
+    for engine, expected in (("pinocchio", "pinocchio"), ("compiled", "compiled")):
         argv = ["--engine", engine, "--duration", "0.5", "--json", "--out", str(tmp_path / engine)]
         assert main(argv) == 0
         summary = json.loads(capsys.readouterr().out)
@@ -205,15 +207,24 @@ def test_sim_cli_engine_option_and_summary_key(tmp_path, capsys):
 #: measured), so its window is 1.0 s; with exact angles or without the observer it stays below 1e-13.
 PRESET_WINDOWS = {"hernandez_guzman": 1.5, "acosta": 1.0, "kasahara": 1.5, "qube_servo2": 1.5}
 
+#: The engine each preset's default run takes: one compiled call, except acosta's, whose friction
+#: compensation through the LuGre observer (an extended Kalman filter) has no kernel and runs per sample.
+PRESET_ENGINES = {
+    "hernandez_guzman": "compiled",
+    "acosta": "step",
+    "kasahara": "compiled",
+    "qube_servo2": "compiled",
+}
+
 
 @pytest.mark.parametrize("rig", sorted(PRESET_WINDOWS))
 def test_preset_default_run_runs_compiled_and_equals_pinocchio(rig):
-    """The default run of each preset takes the compiled step (no Pinocchio) and equals the Pinocchio engine to 1e-10."""
+    """The default run of each preset takes the compiled path (no Pinocchio) and equals the Pinocchio engine to 1e-10."""
     from furuta_pin.sim.scenario import Scenario, run_scenario
 
     runs = {e: run_scenario(Scenario(rig=rig, duration=PRESET_WINDOWS[rig], engine=e)) for e in ENGINES}
     fast, ref = runs["compiled"], runs["pinocchio"]
-    assert fast.log.meta["engine"] == "step" and ref.log.meta["engine"] == "pinocchio"
+    assert fast.log.meta["engine"] == PRESET_ENGINES[rig] and ref.log.meta["engine"] == "pinocchio"
     assert np.abs(fast.log.x - ref.log.x).max() <= 1e-10
     assert np.abs(fast.log.tau - ref.log.tau).max() <= 1e-10
     assert np.abs(fast.log.x_meas - ref.log.x_meas).max() <= 1e-10  # the same encoder counts
@@ -348,3 +359,80 @@ def test_lqi_kernel_keeps_its_integrator_like_the_per_sample_law():
     # the integrator is the sum of ts * arm error over the samples the law saw (the last one included)
     assert xb == pytest.approx(ts * float(np.sum(b.x[:, 0])), rel=1e-12)
     assert abs(xa) > 1e-3
+
+
+def _side_by_side(
+    ctl_py: Controller, ctl_k: Controller, samples: list[tuple[float, np.ndarray]]
+) -> np.ndarray:
+    """The per-sample controller and the kernel law of a twin stepped on the same samples; the two torques."""
+    kern = kernel_of(ctl_k)
+    assert kern is not None
+    mem = kern.initial()
+    out = []
+    for t, x in samples:
+        u_k = kern.law(kern.params, mem, t, float(x[0]), float(x[1]), float(x[2]), float(x[3]))
+        out.append((ctl_py(t, x), u_k))
+    assert kern.restore is not None
+    kern.restore(mem)
+    return np.array(out)
+
+
+def _auto_samples(model, duration: float) -> list[tuple[float, np.ndarray]]:
+    """A recorded default run (swing-up, catch, balance), then a fall 1.2 rad from the caught upright.
+
+    The fallen pendulum turns back towards the upright with about the energy of the upright at rest
+    (the arm at rest), so the swing-up's energy integral runs again after its reset.
+    """
+    ts = model.rig.ts
+    cfg = SimConfig(
+        ts=ts, duration=duration, substep=1e-3, saturation=model.rig.torque_limit, engine="pinocchio"
+    )
+    log = Simulator(model, make_controller("auto", model), cfg).run([0.0, math.pi - 0.1, 0.0, 0.0])
+    rows = [(float(t), x.copy()) for t, x in zip(log.t, log.x)]
+    t_end, up = rows[-1][0], 2 * math.pi * round(rows[-1][1][1] / (2 * math.pi))
+    m22 = float(model.mass_matrix(np.zeros(2))[1, 1])
+    mgl = float(-model.potential_energy(np.array([0.0, math.pi])) / 2.0)
+    fall = []
+    for i in range(50):
+        e = 1.2 - 0.004 * i  # the pendulum error, back towards the upright
+        rate = -math.sqrt(2.0 * mgl * (1.0 - math.cos(e)) / m22) * (1.0 + 0.002 * i)
+        fall.append((t_end + ts * (i + 1), np.array([0.4, up + e, 0.0, rate])))
+    return rows + fall
+
+
+def test_auto_kernel_equals_the_per_sample_supervisor_through_a_catch_and_a_fall():
+    """auto's kernel equals the per-sample Supervisor to 1e-12 N m through swing-up, catch, balance and a fall.
+
+    After the fall both reset the swing-up's energy integral and pump again: the integral, the catch
+    time and the caught upright the kernel leaves behind equal the per-sample ones.
+    """
+    model = load_model("hernandez_guzman")
+    samples = _auto_samples(model, 3.5)
+    ctl_py, ctl_k = make_controller("auto", model), make_controller("auto", model)
+    u = _side_by_side(ctl_py, ctl_k, samples)
+    assert np.abs(u[:, 0] - u[:, 1]).max() <= 1e-12
+    assert (
+        ctl_py.t_catch is not None and 1.0 < ctl_py.t_catch < 3.0
+    )  # caught in the recorded run (exact angles), then fell
+    assert not ctl_py.balancing and not ctl_k.balancing
+    assert (ctl_k.t_catch, ctl_k.theta1d) == (ctl_py.t_catch, ctl_py.theta1d)
+    assert ctl_k.swing_up.integral == pytest.approx(ctl_py.swing_up.integral, abs=1e-14)
+    assert ctl_py.swing_up.integral != 0.0  # the integral ran again after the reset at the fall
+
+
+def test_voltage_command_kernel_equals_the_per_sample_wrapper():
+    """The QUBE's voltage command around auto: the kernel's voltages and last torque equal the per-sample wrapper's."""
+    from furuta_pin.controllers.voltage_drive import VoltageCommand
+    from furuta_pin.model.declared import declared
+
+    model = load_model("qube_servo2")
+    motor = declared(model).motor
+    assert motor is not None
+    samples = _auto_samples(model, 1.0)
+    py = VoltageCommand(make_controller("auto", model), motor)
+    kd = VoltageCommand(make_controller("auto", model), motor)
+    u = _side_by_side(py, kd, samples)
+    assert np.abs(u[:, 0] - u[:, 1]).max() <= 1e-10
+    assert kd.torque == pytest.approx(py.torque, abs=1e-14) and py.torque != 0.0
+    # the voltage is (R / km) tau + km w of the last torque at the last arm rate
+    assert u[-1, 0] == pytest.approx(motor.r / motor.km * py.torque + motor.km * samples[-1][1][2], rel=1e-14)
