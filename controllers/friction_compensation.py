@@ -23,16 +23,73 @@ estimated state instead of the measured one.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import cast
 
 import numpy as np
 
 from furuta_pin.controllers.base import Controller, Wrapper, innermost
+from furuta_pin.controllers.kernel import Kernel, has_numba, kernel_of, njit
 from furuta_pin.controllers.velocity_observer import ObserverConfig, StateObserver
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
-from furuta_pin.plant.friction import LuGreParams
+from furuta_pin.plant.friction import LuGreParams, friction_params, friction_z_step
 
-__all__ = ["FrictionCompensated"]
+__all__ = ["FrictionCompensated", "compensated_law", "lugre_estimate"]
+
+#: The compensation's settings ahead of the friction law's parameters: ``(gain, ts, sigma0, sigma1,
+#: sigma2+, sigma2-, memory slot, n)``, then the law's ``n`` parameters (:func:`friction_params`).
+N_SETTINGS = 8
+
+
+@njit
+def lugre_estimate(g: np.ndarray, z0: float, v: float) -> tuple[float, float]:
+    """``(z, tau_r_hat)``: the bristle state one sample ``ts`` on at the held velocity ``v``, and (2.30).
+
+    ``g`` is the settings vector (:data:`N_SETTINGS`, then the law's parameters); ``z`` follows the exact
+    update of (2.28) (:func:`~furuta_pin.plant.friction.friction_z_step`), ``tau_r_hat = sigma0 z +
+    sigma1 dz/dt + sigma2 v`` with ``dz/dt`` the sample's mean rate and ``sigma2`` on the side of ``v``.
+    """
+    ts = g[1]
+    n = int(g[7])
+    z = friction_z_step(g[N_SETTINGS : N_SETTINGS + n], z0, v, ts)
+    z_dot = (z - z0) / ts
+    s2 = g[4] if v >= 0.0 else g[5]
+    return z, g[2] * z + g[3] * z_dot + s2 * v
+
+
+#: A kernel law ``law(prm, mem, t, a, p, da, dp) -> u`` (see :mod:`.kernel`).
+Law = Callable[..., float]
+
+_COMPOSED: dict[Law, Law] = {}
+
+
+def compensated_law(inner: Law) -> Law:
+    """The compensation on the measured rate around a torque kernel (compiled once per inner law).
+
+    Its parameters are the settings of :func:`lugre_estimate`, then the inner kernel's; ``z`` and the
+    estimate are kept in ``mem[slot]``, ``mem[slot + 1]``, after the inner kernel's memory.
+    """
+    if inner not in _COMPOSED:
+
+        def law(
+            prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float
+        ) -> float:
+            start = N_SETTINGS + int(prm[7])
+            u = inner(prm[start:], mem, t, a, p, va, vp)
+            slot = int(prm[6])
+            z, estimate = lugre_estimate(prm, mem[slot], va)
+            mem[slot] = z
+            mem[slot + 1] = estimate
+            return u + prm[0] * estimate
+
+        if has_numba():
+            import numba
+
+            _COMPOSED[inner] = cast(Law, numba.njit(law))
+        else:
+            _COMPOSED[inner] = law
+    return _COMPOSED[inner]
 
 
 class FrictionCompensated(Wrapper):
@@ -117,14 +174,47 @@ class FrictionCompensated(Wrapper):
         if self.observer is not None:
             self.observer.reset()
 
+    def _settings(self, slot: int = 0) -> np.ndarray:
+        """The settings of :func:`lugre_estimate` (the memory ``slot`` of a kernel)."""
+        fr = self.friction
+        law = friction_params(fr, 0, True)
+        s2p, s2n = fr.sigma2  # type: ignore[misc]  # a Pair after __post_init__
+        head = (self.gain, self.ts, fr.sigma0, fr.sigma1, s2p, s2n, float(slot), float(law.size))
+        return np.concatenate((head, law))
+
     def observe(self, v: float) -> float:
         """Advance the observer by one sample at the measured velocity ``v``; the estimate [N m]."""
-        z0 = self.z
-        self.z = self.friction.z_step(z0, v, self.ts)
-        z_dot = (self.z - z0) / self.ts
-        s2 = self.friction.sigma2[0] if v >= 0.0 else self.friction.sigma2[1]  # type: ignore[index]  # the augmented observer has s_hat
-        self.estimate = self.friction.sigma0 * self.z + self.friction.sigma1 * z_dot + s2 * v
+        z, estimate = lugre_estimate(self._settings(), self.z, float(v))
+        self.z, self.estimate = float(z), float(estimate)
         return self.estimate
+
+    def kernel(self) -> Kernel | None:
+        """The compensation on the measured rate as one kernel around the inner one (:func:`compensated_law`).
+
+        ``None`` with an :attr:`observer` (the extended Kalman filter runs per sample) or without an
+        inner kernel.
+        """
+        inner = None if self.observer is not None else kernel_of(self.inner)
+        if inner is None:
+            return None
+        mem = inner.initial()
+        slot = mem.size
+        prm = np.concatenate((self._settings(slot), inner.params))
+        restore_inner = inner.restore
+
+        def restore(m: np.ndarray) -> None:
+            if restore_inner is not None:
+                restore_inner(m[:slot])
+            self.z, self.estimate = float(m[slot]), float(m[slot + 1])
+
+        return Kernel(
+            compensated_law(inner.law),
+            prm,
+            inner.modes,
+            restore=restore,
+            name=self.name,
+            memory=np.append(mem, (self.z, self.estimate)),
+        )
 
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Inner torque plus the friction estimate [N m]."""

@@ -436,3 +436,30 @@ def test_voltage_command_kernel_equals_the_per_sample_wrapper():
     assert kd.torque == pytest.approx(py.torque, abs=1e-14) and py.torque != 0.0
     # the voltage is (R / km) tau + km w of the last torque at the last arm rate
     assert u[-1, 0] == pytest.approx(motor.r / motor.km * py.torque + motor.km * samples[-1][1][2], rel=1e-14)
+
+
+def test_friction_compensation_kernel_equals_the_per_sample_wrapper():
+    """auto with LuGre compensation on the measured rate (acosta): kernel torques, ``z`` and estimate equal the wrapper's.
+
+    The bristle state follows the exact update of (2.28), checked against the model's law as well.
+    """
+    from furuta_pin.controllers.friction_compensation import FrictionCompensated
+    from furuta_pin.model.friction import acosta_table2_lugre
+
+    model = load_model("acosta")
+    law = acosta_table2_lugre()
+    samples = _auto_samples(model, 1.5)
+    py = FrictionCompensated(make_controller("auto", model), law, model.rig.ts)
+    kd = FrictionCompensated(make_controller("auto", model), law, model.rig.ts)
+    u = _side_by_side(py, kd, samples)
+    assert np.abs(u[:, 0] - u[:, 1]).max() <= 1e-10
+    assert (kd.z, kd.estimate) == pytest.approx((py.z, py.estimate), abs=1e-14) and py.estimate != 0.0
+    ts = model.rig.ts
+    z1 = law.z_step(0.0, 0.7, ts)  # a fresh wrapper's first sample at 0.7 rad/s, by the model's law
+    fresh = FrictionCompensated(make_controller("auto", model), law, ts)
+    expected = law.sigma0 * z1 + law.sigma1 * z1 / ts + law.sigma2[0] * 0.7
+    assert fresh.observe(0.7) == pytest.approx(expected, rel=1e-12) and fresh.z == z1
+    assert (
+        kernel_of(FrictionCompensated.with_observer(make_controller("auto", model), model, law, model.rig.ts))
+        is None
+    )
