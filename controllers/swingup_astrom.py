@@ -115,8 +115,6 @@ def astrom_acceleration(
     m11: float,
     m12: float,
     m22: float,
-    h1: float,
-    h2: float,
     drop: float,
 ) -> float:
     """The commanded arm acceleration [rad/s^2] of the swing-up (module docstring), before the torque clip.
@@ -133,8 +131,6 @@ def astrom_acceleration(
         m11: ``M11`` at the state [kg m^2].
         m12: ``M12`` [kg m^2].
         m22: ``M22`` [kg m^2].
-        h1: ``h1`` of ``M qdd + h = (tau, 0)`` [N m].
-        h2: ``h2`` [N m].
         drop: ``V(a, p) - V(a, 0)`` [J] (the coupled law's potential).
     """
     k, a_max, e0, kp, kd, ki, coupled = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
@@ -167,27 +163,13 @@ def astrom_acceleration(
 
 @njit
 def astrom_torque(
-    g: np.ndarray,
-    mem: np.ndarray,
-    t: float,
-    a: float,
-    p: float,
-    va: float,
-    vp: float,
-    m11: float,
-    m12: float,
-    m22: float,
-    h1: float,
-    h2: float,
-    drop: float,
+    limit: float, acc: float, m11: float, m12: float, m22: float, h1: float, h2: float
 ) -> float:
-    """The arm torque [N m] of the swing-up: :func:`astrom_acceleration`, clipped to the torque limit.
+    """The collocated linearising torque [N m] (:mod:`.pfl`) of the arm acceleration ``acc`` [rad/s^2].
 
-    The arguments are :func:`astrom_acceleration`'s; the acceleration is imposed by the collocated
-    linearising torque (:mod:`.pfl`), clipped to :data:`TORQUE_SHARE` of ``g[7]``.
+    ``acc`` is first clipped, state by state, to the range whose torque stays within
+    :data:`TORQUE_SHARE` of ``limit`` [N m] (``inf``: no clip).
     """
-    acc = astrom_acceleration(g, mem, t, a, p, va, vp, m11, m12, m22, h1, h2, drop)
-    limit = g[7]
     alpha, beta = affine_terms(m12, m22, h2)
     if math.isinf(limit):
         return arm_torque(m11, m12, h1, alpha, beta, acc)
@@ -204,7 +186,9 @@ def astrom_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, v
     m11, m12, m22, h1, h2, energy = model_terms(prm, a, p, va, vp)[:6]
     kin = 0.5 * (m11 * va * va + 2.0 * m12 * va * vp + m22 * vp * vp)
     drop = energy - kin - model_terms(prm, a, 0.0, 0.0, 0.0)[5]
-    return astrom_torque(prm[N_MODEL:], mem, t, a, p, va, vp, m11, m12, m22, h1, h2, drop)
+    g = prm[N_MODEL:]
+    acc = astrom_acceleration(g, mem, t, a, p, va, vp, m11, m12, m22, drop)
+    return astrom_torque(g[7], acc, m11, m12, m22, h1, h2)
 
 
 class AstromFurutaSwingUp(Controller):
@@ -356,8 +340,9 @@ class AstromFurutaSwingUp(Controller):
         """The commanded arm acceleration [rad/s^2] (``t`` [s] advances the energy integral)."""
         x = np.asarray(x, dtype=float)
         tt = math.nan if t is None else float(t)
-        args = (float(x[0]), float(x[1]), float(x[2]), float(x[3]), *self._terms(x))
-        return float(astrom_acceleration(self._settings(), self._mem, tt, *args))
+        m11, m12, m22, _, _, drop = self._terms(x)
+        xs = (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
+        return float(astrom_acceleration(self._settings(), self._mem, tt, *xs, m11, m12, m22, drop))
 
     def kernel(self) -> Kernel | None:
         """The law as a compiled kernel (:func:`astrom_law`), its integral in the memory; ``None``: no closed form."""
@@ -378,7 +363,9 @@ class AstromFurutaSwingUp(Controller):
         self._mem[MEM_INTEGRAL : MEM_T_LAST + 1] = mem[MEM_INTEGRAL : MEM_T_LAST + 1]
 
     def __call__(self, t: float, x: np.ndarray) -> float:
-        """Arm torque [N m]: :func:`astrom_torque` on Pinocchio's ``M``, ``h`` and potential."""
+        """Arm torque [N m]: :func:`astrom_acceleration`, then :func:`astrom_torque`, on Pinocchio's ``M``, ``h``, ``V``."""
         x = np.asarray(x, dtype=float)
-        args = (float(x[0]), float(x[1]), float(x[2]), float(x[3]), *self._terms(x))
-        return float(astrom_torque(self._settings(), self._mem, float(t), *args))
+        m11, m12, m22, h1, h2, drop = self._terms(x)
+        xs = (float(x[0]), float(x[1]), float(x[2]), float(x[3]))
+        acc = astrom_acceleration(self._settings(), self._mem, float(t), *xs, m11, m12, m22, drop)
+        return float(astrom_torque(self.torque_limit, acc, m11, m12, m22, h1, h2))
