@@ -24,12 +24,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import cast
 
 import numpy as np
 
 from furuta_pin.controllers.base import Controller, Wrapper, innermost
-from furuta_pin.controllers.kernel import Kernel, has_numba, kernel_of, njit
+from furuta_pin.controllers.kernel import Kernel, compile_composed, kernel_of, njit, wrap_kernel
 from furuta_pin.controllers.velocity_observer import ObserverConfig, StateObserver
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
@@ -83,12 +82,7 @@ def compensated_law(inner: Law) -> Law:
             mem[slot + 1] = estimate
             return u + prm[0] * estimate
 
-        if has_numba():
-            import numba
-
-            _COMPOSED[inner] = cast(Law, numba.njit(law))
-        else:
-            _COMPOSED[inner] = law
+        _COMPOSED[inner] = compile_composed(law)
     return _COMPOSED[inner]
 
 
@@ -197,24 +191,12 @@ class FrictionCompensated(Wrapper):
         inner = None if self.observer is not None else kernel_of(self.inner)
         if inner is None:
             return None
-        mem = inner.initial()
-        slot = mem.size
-        prm = np.concatenate((self._settings(slot), inner.params))
-        restore_inner = inner.restore
 
         def restore(m: np.ndarray) -> None:
-            if restore_inner is not None:
-                restore_inner(m[:slot])
-            self.z, self.estimate = float(m[slot]), float(m[slot + 1])
+            self.z, self.estimate = float(m[0]), float(m[1])
 
-        return Kernel(
-            compensated_law(inner.law),
-            prm,
-            inner.modes,
-            restore=restore,
-            name=self.name,
-            memory=np.append(mem, (self.z, self.estimate)),
-        )
+        extra = np.array((self.z, self.estimate))
+        return wrap_kernel(inner, compensated_law(inner.law), self._settings, extra, restore, self.name)
 
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Inner torque plus the friction estimate [N m]."""

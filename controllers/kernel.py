@@ -41,10 +41,12 @@ __all__ = [
     "N_MEM",
     "ZERO",
     "Kernel",
+    "compile_composed",
     "has_numba",
     "initial_memory",
     "kernel_of",
     "njit",
+    "wrap_kernel",
     "zero_law",
 ]
 
@@ -126,3 +128,50 @@ def kernel_of(controller: object) -> Kernel | None:
         return None
     kernel: Kernel | None = make()
     return kernel
+
+
+def compile_composed(fn: Callable[..., float]) -> Callable[..., float]:
+    """A law composed of other kernels' laws (a closure), compiled by numba when installed (uncached)."""
+    if not has_numba():
+        return fn
+    import numba
+
+    compiled: Callable[..., float] = numba.njit(fn)
+    return compiled
+
+
+def wrap_kernel(
+    inner: Kernel,
+    law: Callable[..., float],
+    head: Callable[[int], np.ndarray],
+    extra: np.ndarray,
+    restore: Callable[[np.ndarray], None],
+    name: str,
+) -> Kernel:
+    """A wrapper's kernel around ``inner``: its own parameters first, its own memory after the inner one's.
+
+    Args:
+        inner: the wrapped controller's kernel.
+        law: the wrapper's composed law (it reads its parameters ahead of the inner ones).
+        head: the wrapper's parameters, given the index of its first memory slot.
+        extra: the wrapper's initial memory, appended to the inner kernel's.
+        restore: takes the wrapper's memory slots after a compiled run (the inner kernel restores its own).
+        name: a label.
+    """
+    mem = inner.initial()
+    slot = mem.size
+    restore_inner = inner.restore
+
+    def restore_all(m: np.ndarray) -> None:
+        if restore_inner is not None:
+            restore_inner(m[:slot])
+        restore(m[slot:])
+
+    return Kernel(
+        law,
+        np.concatenate((head(slot), inner.params)),
+        inner.modes,
+        restore=restore_all,
+        name=name,
+        memory=np.append(mem, extra),
+    )

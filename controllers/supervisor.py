@@ -40,7 +40,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal, cast
+from typing import Literal
 
 import numpy as np
 import scipy.linalg as sla
@@ -53,7 +53,7 @@ from furuta_pin.controllers.kernel import (
     MEM_TARGET,
     N_MEM,
     Kernel,
-    has_numba,
+    compile_composed,
     initial_memory,
     kernel_of,
     njit,
@@ -191,15 +191,8 @@ def supervisor_law(swing: Law, stabiliser: Law) -> Law:
                 return stabiliser(rest, mem, t, a - mem[MEM_ARM_TARGET], p - mem[MEM_TARGET], va, vp)
             return swing(prm[N_SWITCH + 1 : N_SWITCH + 1 + n], mem, t, a, p, va, vp)
 
-        _COMPOSED[key] = _nb_njit(law) if has_numba() else law
+        _COMPOSED[key] = compile_composed(law)
     return _COMPOSED[key]
-
-
-def _nb_njit(fn: Law) -> Law:
-    """Compile ``fn`` with numba, uncached (a closure over compiled functions cannot be cached)."""
-    import numba
-
-    return cast(Law, numba.njit(fn))
 
 
 def _simulation(e: float, de: float) -> bool:

@@ -12,12 +12,11 @@ on the QUBE-Servo 2, against a 2 ms sample). The simulator clips ``V`` to the am
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import cast
 
 import numpy as np
 
 from furuta_pin.controllers.base import Controller, Wrapper
-from furuta_pin.controllers.kernel import Kernel, has_numba, kernel_of
+from furuta_pin.controllers.kernel import Kernel, compile_composed, kernel_of, wrap_kernel
 from furuta_pin.model.declared import Motor
 
 __all__ = ["VoltageCommand", "voltage_law"]
@@ -44,12 +43,7 @@ def voltage_law(inner: Law) -> Law:
             mem[int(prm[2])] = torque
             return prm[0] * torque + prm[1] * va
 
-        if has_numba():
-            import numba
-
-            _COMPOSED[inner] = cast(Law, numba.njit(law))
-        else:
-            _COMPOSED[inner] = law
+        _COMPOSED[inner] = compile_composed(law)
     return _COMPOSED[inner]
 
 
@@ -75,24 +69,14 @@ class VoltageCommand(Wrapper):
         inner = kernel_of(self.inner)
         if inner is None:
             return None
-        mem = inner.initial()
-        slot = mem.size
-        prm = np.concatenate(((self.motor.r / self.motor.km, self.motor.km, float(slot)), inner.params))
-        restore_inner = inner.restore
 
         def restore(m: np.ndarray) -> None:
-            if restore_inner is not None:
-                restore_inner(m[:slot])
-            self.torque = float(m[slot])
+            self.torque = float(m[0])
 
-        return Kernel(
-            voltage_law(inner.law),
-            prm,
-            inner.modes,
-            restore=restore,
-            name=self.name,
-            memory=np.append(mem, self.torque),
-        )
+        def head(slot: int) -> np.ndarray:
+            return np.array((self.motor.r / self.motor.km, self.motor.km, float(slot)))
+
+        return wrap_kernel(inner, voltage_law(inner.law), head, np.array([self.torque]), restore, self.name)
 
     def __call__(self, t: float, x: np.ndarray) -> float:
         """The armature voltage [V] for the inner torque at the measured arm rate."""
