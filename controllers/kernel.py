@@ -74,6 +74,8 @@ class Kernel:
         name: a label.
         memory: the initial memory (``None``: :func:`initial_memory`); a law with its own
             state (an integrator) keeps it after the first :data:`N_MEM` shared slots.
+        fresh: the memory of the controller just after its ``reset()`` (``None``: :attr:`memory`), which
+            a composing law (the supervisor's, on a fall) sets back.
     """
 
     law: Callable[..., float]
@@ -82,6 +84,7 @@ class Kernel:
     restore: Callable[[np.ndarray], None] | None = field(default=None, compare=False)
     name: str = "kernel"
     memory: np.ndarray | None = field(default=None, compare=False)
+    fresh: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         prm = np.ascontiguousarray(np.asarray(self.params, dtype=float).reshape(-1))
@@ -99,6 +102,10 @@ class Kernel:
     def initial(self) -> np.ndarray:
         """A fresh copy of the kernel's initial memory."""
         return initial_memory() if self.memory is None else self.memory.copy()
+
+    def after_reset(self) -> np.ndarray:
+        """A copy of the memory just after the controller's ``reset()`` (:attr:`fresh`, else :meth:`initial`)."""
+        return self.initial() if self.fresh is None else np.array(self.fresh, dtype=float)
 
 
 @njit

@@ -507,20 +507,18 @@ class Supervisor(Controller):
     def kernel(self) -> Kernel | None:
         """The supervisor as one compiled kernel (``None`` unless both laws have kernels, the stabiliser stateless).
 
-        The swing-up's own memory follows the shared slots; its reset values are those of a fresh
-        copy of the swing-up's kernel memory after :meth:`Controller.reset`.
+        The swing-up's own memory follows the shared slots; a fall sets it back to the swing-up
+        kernel's memory after a reset (:meth:`Kernel.after_reset`).
         """
         sw, st = kernel_of(self.swing_up), kernel_of(self.stabiliser)
         if sw is None or st is None or st.restore is not None:
             return None
         own = sw.initial()[N_MEM:]
-        fresh = own
-        if sw.restore is not None:
-            saved = sw.initial()
-            self.swing_up.reset()
-            fresh_kernel = kernel_of(self.swing_up)
-            fresh = own if fresh_kernel is None else fresh_kernel.initial()[N_MEM:]
-            sw.restore(saved)
+        fresh = sw.after_reset()[N_MEM:]
+        if fresh.size != own.size:
+            raise ControllerError(
+                f"kernel {sw.name!r}: its memory after a reset has {fresh.size} own slots, not {own.size}"
+            )
         prm = np.concatenate(
             (self._switch_params(), [float(sw.params.size)], sw.params, [float(own.size)], fresh, st.params)
         )

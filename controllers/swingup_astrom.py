@@ -191,6 +191,11 @@ def astrom_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, v
     return astrom_torque(g[7], acc, m11, m12, m22, h1, h2)
 
 
+def _fresh_memory() -> np.ndarray:
+    """The law's memory after a reset: the shared slots, no integral, no sample yet."""
+    return np.append(initial_memory(), (0.0, -math.inf))
+
+
 class AstromFurutaSwingUp(Controller):
     """Åström-Furuta energy swing-up.
 
@@ -303,7 +308,7 @@ class AstromFurutaSwingUp(Controller):
 
     def reset(self) -> None:
         """Clear the energy integral."""
-        self._mem = np.append(initial_memory(), (0.0, -math.inf))
+        self._mem = _fresh_memory()
 
     @property
     def integral(self) -> float:
@@ -356,6 +361,7 @@ class AstromFurutaSwingUp(Controller):
             restore=self._restore,
             name=self.name,
             memory=self._mem.copy(),
+            fresh=_fresh_memory(),
         )
 
     def _restore(self, mem: np.ndarray) -> None:
