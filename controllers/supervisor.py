@@ -40,7 +40,7 @@ import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal, cast
+from typing import Literal
 
 import numpy as np
 import scipy.linalg as sla
@@ -51,8 +51,10 @@ from furuta_pin.controllers.kernel import (
     MEM_MODE,
     MEM_T_CATCH,
     MEM_TARGET,
+    N_MEM,
     Kernel,
-    has_numba,
+    compile_composed,
+    initial_memory,
     kernel_of,
     njit,
 )
@@ -163,10 +165,13 @@ _COMPOSED: dict[tuple[Law, Law], Law] = {}
 
 
 def supervisor_law(swing: Law, stabiliser: Law) -> Law:
-    """The supervisor's kernel composed of two stateless kernels (compiled once per pair).
+    """The supervisor's kernel composed of two kernels (compiled once per pair); the stabiliser is stateless.
 
-    Its parameters are ``(switching (N_SWITCH), n, swing params (n), stabiliser params)``; the
-    stabiliser sees the state minus the caught upright and arm reference, as :class:`Supervisor`.
+    Its parameters are ``(switching (N_SWITCH), n, swing params (n), m, swing reset memory (m),
+    stabiliser params)``: the swing-up's own memory (an energy integral) sits after the shared slots,
+    ``mem[N_MEM:N_MEM + m]``, and is set back to its reset values when the pendulum falls, as
+    :class:`Supervisor` resets the swing-up. The stabiliser sees the state minus the caught upright
+    and arm reference, as :class:`Supervisor`.
     """
     key = (swing, stabiliser)
     if key not in _COMPOSED:
@@ -174,22 +179,20 @@ def supervisor_law(swing: Law, stabiliser: Law) -> Law:
         def law(
             prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float
         ) -> float:
-            supervise(prm, mem, t, a, p, va, vp)
+            event = supervise(prm, mem, t, a, p, va, vp)
             n = int(prm[N_SWITCH])
+            start = N_SWITCH + 2 + n
+            m = int(prm[start - 1])
+            if event & 1:
+                for i in range(m):
+                    mem[N_MEM + i] = prm[start + i]
             if mem[MEM_MODE] == 1.0:
-                rest = prm[N_SWITCH + 1 + n :]
+                rest = prm[start + m :]
                 return stabiliser(rest, mem, t, a - mem[MEM_ARM_TARGET], p - mem[MEM_TARGET], va, vp)
             return swing(prm[N_SWITCH + 1 : N_SWITCH + 1 + n], mem, t, a, p, va, vp)
 
-        _COMPOSED[key] = _nb_njit(law) if has_numba() else law
+        _COMPOSED[key] = compile_composed(law)
     return _COMPOSED[key]
-
-
-def _nb_njit(fn: Law) -> Law:
-    """Compile ``fn`` with numba, uncached (a closure over compiled functions cannot be cached)."""
-    import numba
-
-    return cast(Law, numba.njit(fn))
 
 
 def _simulation(e: float, de: float) -> bool:
@@ -502,17 +505,37 @@ class Supervisor(Controller):
         self.t_catch = float(mem[MEM_T_CATCH]) if caught else None
 
     def kernel(self) -> Kernel | None:
-        """The supervisor as one compiled kernel, when both its laws have stateless kernels (else ``None``)."""
+        """The supervisor as one compiled kernel (``None`` unless both laws have kernels, the stabiliser stateless).
+
+        The swing-up's own memory follows the shared slots; a fall sets it back to the swing-up
+        kernel's memory after a reset (:meth:`Kernel.after_reset`).
+        """
         sw, st = kernel_of(self.swing_up), kernel_of(self.stabiliser)
-        if sw is None or st is None or sw.restore is not None or st.restore is not None:
+        if sw is None or st is None or st.restore is not None:
             return None
-        prm = np.concatenate((self._switch_params(), [float(sw.params.size)], sw.params, st.params))
+        own = sw.initial()[N_MEM:]
+        fresh = sw.after_reset()[N_MEM:]
+        if fresh.size != own.size:
+            raise ControllerError(
+                f"kernel {sw.name!r}: its memory after a reset has {fresh.size} own slots, not {own.size}"
+            )
+        prm = np.concatenate(
+            (self._switch_params(), [float(sw.params.size)], sw.params, [float(own.size)], fresh, st.params)
+        )
+        restore_swing = sw.restore
+
+        def restore(mem: np.ndarray) -> None:
+            self._restore(mem)
+            if restore_swing is not None:
+                restore_swing(mem)
+
         return Kernel(
             supervisor_law(sw.law, st.law),
             prm,
             ("swing_up", "balance"),
-            restore=self._restore,
+            restore=restore,
             name=self.name,
+            memory=np.concatenate((initial_memory(), own)),
         )
 
     def reset(self) -> None:
