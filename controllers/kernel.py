@@ -126,12 +126,25 @@ def zero_law(
 ZERO = Kernel(zero_law, np.zeros(1), ("free", "free"), name="zero")
 
 
+def _defining_class(cls: type, attribute: str) -> type | None:
+    """The first class in ``cls``'s method resolution order that defines ``attribute`` itself."""
+    return next((c for c in cls.__mro__ if attribute in c.__dict__), None)
+
+
 def kernel_of(controller: object) -> Kernel | None:
-    """The controller's :class:`Kernel`, or ``None`` when it has none (or is a kernel already: itself)."""
+    """The controller's :class:`Kernel`, or ``None`` when it has none (or is a kernel already: itself).
+
+    A subclass that overrides ``__call__`` but inherits ``kernel`` has none: the inherited kernel
+    states its parent's law, not the one the subclass runs.
+    """
     if isinstance(controller, Kernel):
         return controller
     make = getattr(controller, "kernel", None)
     if make is None:
+        return None
+    owner_kernel = _defining_class(type(controller), "kernel")
+    owner_call = _defining_class(type(controller), "__call__")
+    if owner_kernel is not None and owner_call is not None and not issubclass(owner_kernel, owner_call):
         return None
     kernel: Kernel | None = make()
     return kernel

@@ -174,7 +174,7 @@ def astrom_torque(
     if math.isinf(limit):
         return arm_torque(m11, m12, h1, alpha, beta, acc)
     tau0 = arm_torque(m11, m12, h1, alpha, beta, 0.0)
-    inertia = arm_torque(m11, m12, h1, alpha, beta, 1.0) - tau0  # M11 - M12^2/M22 > 0
+    inertia = m11 + m12 * beta  # M11 - M12^2/M22 > 0, the slope of arm_torque (no cancellation at any speed)
     room = TORQUE_SHARE * limit
     acc = max((-room - tau0) / inertia, min((room - tau0) / inertia, acc))
     return tau0 + inertia * acc

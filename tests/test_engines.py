@@ -464,3 +464,24 @@ def test_friction_compensation_kernel_equals_the_per_sample_wrapper():
         kernel_of(FrictionCompensated.with_observer(make_controller("auto", model), model, law, model.rig.ts))
         is None
     )
+
+
+def test_subclass_overriding_call_runs_its_own_law_not_the_inherited_kernel():
+    """A subclass overriding ``__call__`` but inheriting ``kernel`` runs its own law, per sample.
+
+    Here zero torque: the free motion conserves energy; the inherited LQR kernel would not.
+    """
+    model = load_model("hernandez_guzman")
+    lqr = make_controller("lqr", model)
+
+    class Free(type(lqr)):  # type: ignore[misc]
+        def __call__(self, t: float, x: np.ndarray) -> float:
+            return 0.0
+
+    free = Free.__new__(Free)
+    free.__dict__.update(lqr.__dict__)
+    assert kernel_of(lqr) is not None and kernel_of(free) is None
+    log = Simulator(model, free, SimConfig(ts=0.01, duration=1.0)).run([0.0, math.pi - 0.5, 0.0, 0.0])
+    assert log.meta["engine"] == "step"
+    assert np.abs(log.tau).max() == 0.0
+    assert np.abs(log.energy - log.energy[0]).max() <= 1e-6 * np.abs(log.energy).max()
