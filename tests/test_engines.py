@@ -226,48 +226,6 @@ def test_preset_default_run_runs_compiled_and_equals_pinocchio(rig):
 ENGINES = ("compiled", "pinocchio")
 
 
-def _friction_laws():
-    from furuta_pin.model.friction import CoulombViscous, StribeckStatic, acosta_table2_lugre
-
-    return [
-        acosta_table2_lugre(),
-        CoulombViscous(tau_c=(0.03, 0.02), sigma2=(1e-3, 2e-3)),
-        StribeckStatic(tau_c=(0.02, 0.03), tau_s=(0.04, 0.05), v_s=(0.1, 0.2), sigma2=(1e-3, 0.0)),
-    ]
-
-
-def test_friction_kernels_equal_the_model_laws_bit_for_bit():
-    """The compiled friction steps give exactly (==) the floats of model.friction's laws, at random states and thresholds."""
-    from furuta_pin.model.friction import LuGreParams, static_implicit_step
-    from furuta_pin.plant import friction as pf
-
-    rng = np.random.default_rng(7)
-    h = 2.0**-10
-    for law in _friction_laws():
-        prm = pf.friction_params(law, 0, True)
-        cases = [
-            tuple(rng.normal(0.0, s) for s in (1e-3, 0.5, 0.5)) + (rng.uniform(1.0, 500.0),)
-            for _ in range(300)
-        ]
-        cases += [(0.0, 0.0, 0.0, 2.0), (0.0, 0.3, 0.0, 2.0), (1e-4, -0.2, 0.0, 3.0)]  # v_free = 0 exactly
-        for z0, v0, v_free, w in cases:
-            if isinstance(law, LuGreParams):
-                F, _ = law.implicit_step(z0, v0, v_free, w, h)
-                assert pf._lugre_step(prm, z0, v0, v_free, w, h)[0] == F
-                assert pf.friction_z_step(prm, z0, v0, h) == law.z_step(z0, v0, h)
-            else:
-                assert pf._static_step(prm, v0, v_free, w, h) == static_implicit_step(law, v0, v_free, w, h)
-        if not isinstance(law, LuGreParams):
-            # exactly at the stick/slip threshold |v_free| = h w level (all exact in binary): sticks in both
-            w = 2.0
-            level = law.level(0.0)
-            at = h * w * level
-            for v_free in (at, -h * w * law.level(-0.0), np.nextafter(at, 1.0)):
-                assert pf._static_step(prm, 0.0, v_free, w, h) == static_implicit_step(law, 0.0, v_free, w, h)
-            assert pf._static_step(prm, 0.0, at, w, h)[1] == 0.0  # stick
-            assert pf._static_step(prm, 0.0, np.nextafter(at, 1.0), w, h)[1] > 0.0  # slip
-
-
 class _Constant(Controller):
     """A constant arm torque (Python only)."""
 

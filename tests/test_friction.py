@@ -183,3 +183,134 @@ def test_dead_zone_describing_function():
         b1 = 2 * np.mean(out * np.sin(th)) / amp
         assert dz.describing_function(amp) == pytest.approx(b1, abs=1e-6)
     assert dz(0.2) == 0.0 and dz(1.0) == pytest.approx(0.7) and dz(-1.0) == pytest.approx(-0.7)
+
+
+# ------------------------------------------------------------------ the one compiled law per friction model
+_LAWS = (
+    _lugre(),
+    acosta_table2_lugre(),
+    CoulombViscous(tau_c=(0.03, 0.02), sigma2=(1e-3, 2e-3)),
+    StribeckStatic(tau_c=(0.02, 0.03), tau_s=(0.04, 0.05), v_s=(0.1, 0.2), sigma2=(1e-3, 0.0)),
+)
+
+
+def _g_closed(law, v):
+    """(2.29) written out with the column of the direction of v (reference for the compiled law)."""
+    k = 0 if v >= 0.0 else 1
+    tc, ts, vs = law.tau_c[k], law.tau_s[k], law.v_s[k]
+    return tc + (ts - tc) * math.exp(-((v / vs) ** 2))
+
+
+@pytest.mark.parametrize("law", _LAWS[:2], ids=["sigma0=222", "table2"])
+def test_lugre_steady_state_is_the_closed_form(law):
+    """The compiled z_step and kernel settle on z_ss = sgn(v) g(v) / sigma0, and (2.30) there is g(v) sgn(v) + sigma2 v."""
+    from furuta_pin.plant.friction import friction_params, friction_z_step
+
+    prm = friction_params(law, 0, True)
+    for v in (0.05, 0.93, -0.4, 3.0, -12.0):
+        g = _g_closed(law, v)
+        z_ss = math.copysign(g, v) / law.sigma0
+        tau_ss = math.copysign(g, v) + law.sigma2[0 if v > 0 else 1] * v
+        h = 60.0 * g / (law.sigma0 * abs(v))  # 60 time constants of (2.28) at speed v: e^-60 of z0 remains
+        assert law.z_step(1e-3, v, h) == pytest.approx(z_ss, rel=1e-13)
+        assert friction_z_step(prm, 1e-3, v, h) == pytest.approx(z_ss, rel=1e-13)
+        assert float(law.z_steady(v)) == pytest.approx(z_ss, rel=1e-15)
+        assert float(law.torque(z_ss, v)) == pytest.approx(tau_ss, rel=1e-13)
+        assert float(law.steady_state_torque(v)) == pytest.approx(tau_ss, rel=1e-15)
+        assert float(law.z_dot(z_ss, v)) == pytest.approx(0.0, abs=1e-12 * abs(v))
+
+
+def test_array_forms_are_the_scalar_law():
+    """g, z_dot, (2.30), the static torques and z_series on arrays equal the scalar law element by element (==)."""
+    rng = np.random.default_rng(11)
+    v = np.concatenate([rng.normal(0.0, 1.0, 200), [0.0, -0.0, 1e-300, -5e-324]])
+    z = rng.normal(0.0, 1e-3, v.size)
+    for law in _LAWS:
+        if isinstance(law, LuGreParams):
+            assert [float(x) for x in law.g(v)] == [law.g(float(x)) for x in v]
+            assert [float(x) for x in law.z_dot(z, v)] == [
+                law.z_dot(float(a), float(b)) for a, b in zip(z, v)
+            ]
+            assert [float(x) for x in law.torque(z, v)] == [
+                law.torque(float(a), float(b)) for a, b in zip(z, v)
+            ]
+            zs, zk = law.z_series(v, 1e-3, 2e-4), 2e-4
+            for k, vk in enumerate(v):
+                zk = law.z_step(zk, float(vk), 1e-3)
+                assert zs[k + 1] == zk
+            assert np.allclose(law.g(v), [_g_closed(law, float(x)) for x in v], rtol=1e-15, atol=0.0)
+        torque = law.steady_state_torque if isinstance(law, LuGreParams) else law.torque
+        assert [float(x) for x in torque(v)] == [float(torque(float(x))) for x in v]
+        assert np.asarray(torque(v.reshape(6, -1))).shape == (6, v.size // 6)
+
+
+@pytest.mark.parametrize("law", _LAWS[2:], ids=["coulomb", "stribeck"])
+def test_set_valued_boundary_is_exactly_the_breakaway_level(law):
+    """|v_free| = h w tau_s (exact in binary) sticks with F = tau_s; the next float slips with F = tau_s + sigma2 v1."""
+    from furuta_pin.model.friction import static_implicit_step
+    from furuta_pin.plant import friction as pf
+
+    prm = pf.friction_params(law, 0, True)
+    h, w = 2.0**-10, 2.0
+    for sgn, k in ((1.0, 0), (-1.0, 1)):
+        ts = law.tau_c[k] if isinstance(law, CoulombViscous) else law.tau_s[k]
+        at = sgn * h * w * ts
+        for step in (pf._static_step(prm, 0.0, at, w, h), static_implicit_step(law, 0.0, at, w, h)):
+            assert step == (at / (h * w), 0.0)  # sticks, friction = the command = the breakaway level
+            assert abs(step[0]) == ts
+        beyond = np.nextafter(at, sgn * math.inf)
+        s2 = law.sigma2[k]
+        v1 = sgn * (abs(beyond) - h * w * ts) / (1.0 + h * w * s2)
+        for step in (pf._static_step(prm, 0.0, beyond, w, h), static_implicit_step(law, 0.0, beyond, w, h)):
+            assert step[1] == v1 and step[1] * sgn > 0.0  # slips
+            assert step[0] == sgn * ts + s2 * v1
+        # sliding on: the level is the map's at the current speed (2.29), the viscous column of the motion
+        v0 = sgn * 0.15
+        F, v1 = pf._static_step(prm, v0, sgn * 0.2, w, h)
+        assert v1 == pytest.approx(sgn * 0.2 - h * w * F, rel=1e-15)
+        assert F == pytest.approx(sgn * law.level(v0) + s2 * v1, rel=1e-15)
+
+
+def test_lugre_implicit_step_solves_its_equations_and_dfdu_is_the_derivative():
+    """The implicit step satisfies v1 = v_free - h w F with (2.30) on the exact z1; dF/du matches finite differences."""
+    from furuta_pin.model.friction import lugre_implicit_step, phi
+    from furuta_pin.plant import friction as pf
+
+    rng = np.random.default_rng(5)
+    h = 2.0**-10
+    for law in _LAWS[:2]:
+        prm = pf.friction_params(law, 0, True)
+        for _ in range(50):
+            z0, v0, v_free = rng.normal(0.0, 1e-3), rng.normal(0.0, 0.5), rng.normal(0.0, 0.5)
+            w, ratio = rng.uniform(1.0, 500.0), rng.uniform(0.5, 1.5)
+            g = _g_closed(law, v0)
+            s2 = law.sigma2[0 if v_free >= 0.0 else 1]
+            F, v1, c1 = lugre_implicit_step(law.sigma0, law.sigma1, s2, g, z0, v0, v_free, w, h)
+            x = law.sigma0 * abs(v0) / g * h
+            z1 = math.exp(-x) * z0 + h * phi(x) * v1
+            scale = abs(F) + law.sigma0 * abs(z0) + 1.0
+            assert v1 == pytest.approx(v_free - h * w * F, rel=1e-12, abs=1e-14)
+            assert F == pytest.approx(
+                law.sigma0 * z1 + law.sigma1 * (z1 - z0) / h + s2 * v1, abs=1e-12 * scale
+            )
+            # friction_predict's dF/du: a command du moves v_free by h w ratio du
+            _, F0, dfdu = pf.friction_predict(prm, z0, v0, (v_free - v0) / h, w, h, ratio)
+            du = 1e-6 * (1.0 + abs(v_free)) / (h * w * ratio)
+            dv = h * w * ratio * du
+            if (v_free - dv) * (v_free + dv) <= 0.0:
+                continue  # the viscous column would change inside the difference
+            fp = pf.friction_predict(prm, z0, v0, (v_free + dv - v0) / h, w, h, ratio)[1]
+            fm = pf.friction_predict(prm, z0, v0, (v_free - dv - v0) / h, w, h, ratio)[1]
+            assert dfdu == pytest.approx((fp - fm) / (2.0 * du), rel=1e-6)
+            assert dfdu == pytest.approx(ratio * c1 * h * w / (1.0 + h * w * c1), rel=1e-15)
+
+
+def test_plant_kernels_hold_no_copy_of_a_law():
+    """The plant's friction module calls model.friction's compiled laws: no exp of its own, no Stribeck or phi formula."""
+    import inspect
+
+    from furuta_pin.plant import friction as pf
+
+    src = inspect.getsource(pf)
+    assert not any(f in src for f in ("math.exp", "np.exp", "expm1", "import math"))
+    assert pf.stribeck_level is __import__("furuta_pin.model.friction", fromlist=["x"]).stribeck_level

@@ -31,6 +31,14 @@ torque held over a substep is the solution of the backward-Euler equations of th
 Furuta model and the non-friction acceleration of the previous substep. The stick
 regime (a stiff spring ``sigma0`` on the arm) is therefore unconditionally stable,
 and the static maps stick exactly instead of chattering.
+
+One implementation per law. Each scalar law is written once here as a compiled function
+(:func:`furuta_pin.jit.njit`): :func:`stribeck_level` (2.29), :func:`lugre_z_dot` (2.28),
+:func:`lugre_torque` (2.30), :func:`lugre_z_step` (the exact update of (2.28)),
+:func:`lugre_implicit_step` and :func:`set_valued_step` (the backward-Euler substeps).
+The parameter records' methods, the plant's kernels (:mod:`furuta_pin.plant.friction`,
+run by the compiled simulator) and the identification's regression columns all call
+them; the array forms are element-wise loops over the same scalar functions.
 """
 
 from __future__ import annotations
@@ -41,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from furuta_pin.jit import njit
 from furuta_pin.validate import require_number
 
 __all__ = [
@@ -52,7 +61,16 @@ __all__ = [
     "StribeckStatic",
     "acosta_table2_inertia",
     "acosta_table2_lugre",
+    "lugre_implicit_step",
+    "lugre_torque",
+    "lugre_z_dot",
+    "lugre_z_step",
+    "phi",
+    "set_valued_level",
+    "set_valued_step",
+    "side",
     "sliding_sign",
+    "stribeck_level",
 ]
 
 logger = logging.getLogger(__name__)
@@ -113,11 +131,201 @@ def sliding_sign(v: np.ndarray | float, eps: float = 0.0) -> np.ndarray | float:
     return np.tanh(np.asarray(v) / eps) if not isinstance(v, float) else math.tanh(v / eps)
 
 
+# ------------------------------------------------------------------ the scalar laws (compiled)
+@njit
+def side(pos: float, neg: float, v: float) -> float:
+    """The (+) value of a per-direction pair for ``v >= 0``, the (-) value for ``v < 0``."""
+    out: float = pos if v >= 0.0 else neg
+    return out
+
+
+@njit
+def stribeck_level(tau_c: float, tau_s: float, v_s: float, v: float) -> float:
+    """The Stribeck curve (2.29), ``g(v) = tau_c + (tau_s - tau_c) exp(-(v / v_s)^2)`` [N m].
+
+    ``tau_s = tau_c`` gives ``tau_c`` exactly (the Coulomb level) for any ``v_s > 0``.
+    """
+    return tau_c + (tau_s - tau_c) * math.exp(-((v / v_s) ** 2))
+
+
+@njit
 def phi(x: float) -> float:
     """``(1 - exp(-x)) / x`` for ``x >= 0``, 1 at 0, without cancellation."""
     if x < 1e-8:
         return 1.0 - 0.5 * x
     return -math.expm1(-x) / x
+
+
+@njit
+def lugre_z_dot(sigma0: float, g: float, z: float, v: float) -> float:
+    """The bristle rate (2.28), ``dz/dt = v - sigma0 |v| z / g(v)`` [rad/s], with ``g = g(v)``."""
+    return v - sigma0 * abs(v) * z / g
+
+
+@njit
+def lugre_torque(sigma0: float, sigma1: float, sigma2: float, g: float, z: float, v: float) -> float:
+    """The LuGre friction torque (2.30), ``sigma0 z + sigma1 dz/dt + sigma2 v`` [N m], with ``g = g(v)``."""
+    return sigma0 * z + sigma1 * lugre_z_dot(sigma0, g, z, v) + sigma2 * v
+
+
+@njit
+def lugre_z_step(sigma0: float, g: float, z: float, v: float, h: float) -> float:
+    """Exact solution of (2.28) after ``h`` seconds at the constant velocity ``v`` [rad], ``g = g(v)``.
+
+    ``z(h) = z e^{-a h} + v h phi(a h)``, ``a = sigma0 |v| / g(v)``: stable for any ``sigma0``.
+    """
+    x = sigma0 * abs(v) / g * h
+    return z * math.exp(-x) + v * h * phi(x)
+
+
+@njit
+def lugre_implicit_step(
+    sigma0: float,
+    sigma1: float,
+    sigma2: float,
+    g: float,
+    z0: float,
+    v0: float,
+    v_free: float,
+    w: float,
+    h: float,
+) -> tuple[float, float, float]:
+    """LuGre's linearly implicit backward-Euler substep of a joint: ``(F, v1, dF/dv1)``.
+
+    Solves ``v1 = v_free - h w F``, ``F = sigma0 z1 + sigma1 (z1 - z0) / h + sigma2 v1`` with
+    ``z1 = E z0 + P v1`` the exact update of (2.28) (``E = e^{-a h}``, ``P = h phi(a h)``,
+    ``a = sigma0 |v0| / g`` frozen at the current velocity, ``g = g(v0)``): ``F = c0 + c1 v1``
+    is linear in ``v1``, so closed form; ``c1 = dF/dv1``. ``sigma2`` is the column of ``v_free``.
+    """
+    x = sigma0 * abs(v0) / g * h
+    E = math.exp(-x)
+    P = h * phi(x)
+    c0 = sigma0 * E * z0 + sigma1 / h * (E - 1.0) * z0
+    c1 = sigma0 * P + sigma1 * P / h + sigma2
+    v1 = (v_free - h * w * c0) / (1.0 + h * w * c1)
+    return c0 + c1 * v1, v1, c1
+
+
+@njit
+def set_valued_level(tau_c: Pair, tau_s: Pair, v_s: Pair, v0: float, v_free: float) -> float:
+    """The friction level a set-valued static map opposes over a substep [N m].
+
+    While the joint slides on (``v0 v_free > 0``) it is the curve (2.29) at the current speed
+    ``v0``; when the joint is stopped or reverses it is the breakaway level ``g(0) = tau_s``
+    of the direction of the push ``v_free`` (the (-) column for a negative push).
+    Arguments are the ``(positive, negative)`` columns; ``tau_s = tau_c`` is Coulomb's.
+    """
+    if v0 * v_free > 0.0:
+        d, v = v0, v0
+    else:
+        d, v = v_free, 0.0
+    return stribeck_level(
+        side(tau_c[0], tau_c[1], d), side(tau_s[0], tau_s[1], d), side(v_s[0], v_s[1], d), v
+    )
+
+
+@njit
+def set_valued_step(level: float, sigma2: float, v_free: float, w: float, h: float) -> tuple[float, float]:
+    """A set-valued static friction map's backward-Euler substep of a joint: ``(F, v1)``.
+
+    The joint slides on with ``v1 = v_free - h w (level sgn(v1) + sigma2 v1)`` (viscous part
+    implicit) if that leaves a speed in the direction of ``v_free``; otherwise it sticks,
+    ``v1 = 0``, with the static friction ``F = v_free / (h w)``, whose magnitude is then at most
+    ``level``. The decision is on the sign of the sliding speed alone (``speed <= 0``: stick),
+    so ``|v_free| = h w level`` exactly sticks. ``sigma2`` is the column of ``v_free``.
+    """
+    stop = v_free / (h * w)
+    if v_free == 0.0:
+        return stop, 0.0
+    sgn = 1.0 if v_free > 0.0 else -1.0
+    speed = (abs(v_free) - h * w * level) / (1.0 + h * w * sigma2)
+    if speed <= 0.0:
+        return stop, 0.0  # |stop| <= level: the joint sticks
+    v1 = sgn * speed
+    return sgn * level + sigma2 * v1, v1
+
+
+@njit
+def stribeck_torque(tau_c: float, tau_s: float, v_s: float, sigma2: float, v: float) -> float:
+    """The sliding friction of the static map (2.33) plus viscous friction, ``g(v) sgn(v) + sigma2 v`` [N m].
+
+    0 at ``v = 0`` (there the set-valued map sticks, :func:`set_valued_step`); with
+    ``tau_s = tau_c`` it is Coulomb + viscous, ``tau_c sgn(v) + sigma2 v``. It is also LuGre's
+    steady-state torque, (2.30) at the steady deflection (2.32).
+    """
+    sgn = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+    return stribeck_level(tau_c, tau_s, v_s, v) * sgn + sigma2 * v
+
+
+# ------------------------------------------------------------------ array forms (loops over the scalar laws)
+@njit
+def _levels(tc: Pair, ts: Pair, vs: Pair, v: np.ndarray) -> np.ndarray:
+    out = np.empty(v.size)
+    for k in range(v.size):
+        vk = v[k]
+        out[k] = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+    return out
+
+
+@njit
+def _z_dots(sigma0: float, tc: Pair, ts: Pair, vs: Pair, z: np.ndarray, v: np.ndarray) -> np.ndarray:
+    out = np.empty(v.size)
+    for k in range(v.size):
+        vk = v[k]
+        g = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+        out[k] = lugre_z_dot(sigma0, g, z[k], vk)
+    return out
+
+
+@njit
+def _torques(
+    s0: float, s1: float, s2: Pair, tc: Pair, ts: Pair, vs: Pair, z: np.ndarray, v: np.ndarray
+) -> np.ndarray:
+    out = np.empty(v.size)
+    for k in range(v.size):
+        vk = v[k]
+        g = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+        out[k] = lugre_torque(s0, s1, side(s2[0], s2[1], vk), g, z[k], vk)
+    return out
+
+
+@njit
+def _z_series(sigma0: float, tc: Pair, ts: Pair, vs: Pair, v: np.ndarray, h: float, z0: float) -> np.ndarray:
+    z = np.empty(v.size + 1)
+    zk = z0
+    z[0] = zk
+    for k in range(v.size):
+        vk = v[k]
+        g = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+        zk = lugre_z_step(sigma0, g, zk, vk, h)
+        z[k + 1] = zk
+    return z
+
+
+@njit
+def _static_torques(s2: Pair, tc: Pair, ts: Pair, vs: Pair, v: np.ndarray) -> np.ndarray:
+    out = np.empty(v.size)
+    for k in range(v.size):
+        vk = v[k]
+        tck, tsk, vsk = side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk)
+        out[k] = stribeck_torque(tck, tsk, vsk, side(s2[0], s2[1], vk), vk)
+    return out
+
+
+def _flat(*arrays: np.ndarray | float) -> tuple[tuple[int, ...], list[np.ndarray]]:
+    """The broadcast shape of the arguments and each one broadcast and flattened (float64, contiguous)."""
+    parts = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
+    return parts[0].shape, [np.ascontiguousarray(p).reshape(-1) for p in parts]
+
+
+def _pairs(*pairs: Pair | float) -> tuple[Pair, ...]:
+    return tuple((float(p[0]), float(p[1])) for p in pairs)  # type: ignore[index]  # a Pair after __post_init__
+
+
+def _shaped(shape: tuple[int, ...], flat: np.ndarray) -> np.ndarray:
+    """``flat`` in ``shape``; a 0-d result as a numpy scalar (as numpy's own operators return it)."""
+    out: np.ndarray = flat.reshape(shape)[()]
+    return out
 
 
 @dataclass(frozen=True)
@@ -165,24 +373,35 @@ class LuGreParams:
 
     def g(self, v: np.ndarray | float) -> np.ndarray | float:
         """The Stribeck curve (2.29) for the direction of ``v`` [N m]."""
-        tc, ts, vs = (_select(p, v) for p in (self.tau_c, self.tau_s, self.v_s))  # type: ignore[arg-type]  # a Pair after __post_init__
         if isinstance(v, float):
-            return tc + (ts - tc) * math.exp(-((v / vs) ** 2))
-        return tc + (ts - tc) * np.exp(-((np.asarray(v) / vs) ** 2))
+            return self._g(v)
+        shape, (vf,) = _flat(v)
+        return _shaped(shape, _levels(*_pairs(self.tau_c, self.tau_s, self.v_s), vf))
+
+    def _g(self, v: float) -> float:
+        """:func:`stribeck_level` (2.29) with the column of the direction of ``v`` [N m]."""
+        tc, ts, vs = self.tau_c, self.tau_s, self.v_s
+        return stribeck_level(side(*tc, v), side(*ts, v), side(*vs, v), v)  # type: ignore[misc]  # a Pair after __post_init__
 
     def z_dot(self, z: np.ndarray | float, v: np.ndarray | float) -> np.ndarray | float:
-        """The bristle rate (2.28) [rad/s]."""
-        return v - self.sigma0 * np.abs(v) * z / self.g(v)
+        """The bristle rate (2.28) [rad/s] (:func:`lugre_z_dot`)."""
+        if isinstance(z, float) and isinstance(v, float):
+            return lugre_z_dot(self.sigma0, self._g(v), z, v)
+        shape, (zf, vf) = _flat(z, v)
+        return _shaped(shape, _z_dots(self.sigma0, *_pairs(self.tau_c, self.tau_s, self.v_s), zf, vf))
 
     def torque(self, z: np.ndarray | float, v: np.ndarray | float) -> np.ndarray | float:
-        """The friction torque (2.30) opposing the motion [N m]."""
-        s2 = _select(self.sigma2, v)  # type: ignore[arg-type]  # a Pair after __post_init__
-        return self.sigma0 * z + self.sigma1 * self.z_dot(z, v) + s2 * v
+        """The friction torque (2.30) opposing the motion [N m] (:func:`lugre_torque`)."""
+        if isinstance(z, float) and isinstance(v, float):
+            s2 = side(*self.sigma2, v)  # type: ignore[misc]  # a Pair after __post_init__
+            return lugre_torque(self.sigma0, self.sigma1, s2, self._g(v), z, v)
+        shape, (zf, vf) = _flat(z, v)
+        pairs = _pairs(self.sigma2, self.tau_c, self.tau_s, self.v_s)
+        return _shaped(shape, _torques(self.sigma0, self.sigma1, *pairs, zf, vf))
 
     def steady_state_torque(self, v: np.ndarray | float) -> np.ndarray | float:
         """The friction torque at constant velocity, ``g(v) sgn(v) + sigma2 v`` ((2.33) + viscous) [N m]."""
-        s2 = _select(self.sigma2, v)  # type: ignore[arg-type]  # a Pair after __post_init__
-        return self.g(v) * np.sign(v) + s2 * v
+        return _stribeck_torque(self.sigma2, self.tau_c, self.tau_s, self.v_s, v)  # type: ignore[arg-type]  # a Pair after __post_init__
 
     def z_steady(self, v: np.ndarray | float) -> np.ndarray | float:
         """The bristle deflection at constant velocity, ``g(v) sgn(v) / sigma0`` (2.32) [rad]."""
@@ -191,29 +410,20 @@ class LuGreParams:
     def z_step(self, z: float, v: float, h: float) -> float:
         """Exact solution of (2.28) after ``h`` seconds at the constant velocity ``v`` [rad].
 
-        ``z(h) = z e^{-a h} + v h phi(a h)``, ``a = sigma0 |v| / g(v)``: stable for any ``sigma0``.
+        ``z(h) = z e^{-a h} + v h phi(a h)``, ``a = sigma0 |v| / g(v)`` (:func:`lugre_z_step`):
+        stable for any ``sigma0``.
         """
-        a = self.sigma0 * abs(v) / float(self.g(float(v)))
-        x = a * h
-        return z * math.exp(-x) + v * h * phi(x)
+        v = float(v)
+        return lugre_z_step(self.sigma0, self._g(v), float(z), v, float(h))
 
     def z_series(self, v: np.ndarray, h: float, z0: float = 0.0) -> np.ndarray:
         """The bristle state after each of a series of substeps of held velocities ``v`` [rad].
 
-        :meth:`z_step` applied in turn (the same exact update, vectorised over its
-        coefficients); returns ``z`` at the ``len(v) + 1`` substep ends, ``z0`` first.
+        :func:`lugre_z_step` applied in turn (the same compiled law as :meth:`z_step`); returns ``z`` at the ``len(v) + 1`` substep ends, ``z0`` first.
         """
-        v = np.asarray(v, dtype=float)
-        x = self.sigma0 * np.abs(v) / np.asarray(self.g(v)) * h
-        e = np.exp(-x)
-        ph = np.where(x < 1e-8, 1.0 - 0.5 * x, -np.expm1(-x) / np.maximum(x, 1e-300))  # phi(x), vectorised
-        drive = v * h * ph
-        z = np.empty(v.size + 1)
-        zk = float(z0)
-        z[0] = zk
-        for k in range(v.size):
-            zk = zk * e[k] + drive[k]
-            z[k + 1] = zk
+        vf = np.ascontiguousarray(v, dtype=float).reshape(-1)
+        pairs = _pairs(self.tau_c, self.tau_s, self.v_s)
+        z: np.ndarray = _z_series(self.sigma0, *pairs, vf, float(h), float(z0))
         return z
 
     def mirrored(self) -> LuGreParams:
@@ -233,7 +443,7 @@ class LuGreParams:
         Solves ``v1 = v_free - h w F``, ``F = sigma0 z1 + sigma1 (z1 - z0) / h + sigma2 v1``
         with ``z1 = E z0 + P v1`` the exact update of (2.28) (``E = e^{-a h}``,
         ``P = h phi(a h)``) and the rate ``a = sigma0 |v0| / g(v0)`` frozen at the current
-        velocity (linearly implicit Euler): linear in ``v1``, so closed form. In the stick
+        velocity (linearly implicit Euler, :func:`lugre_implicit_step`): linear in ``v1``, so closed form. In the stick
         regime ``a -> 0`` and the step is backward Euler on the bristle spring, stable for
         any ``sigma0``; in sliding ``a h >> 1`` and ``z1`` is the steady deflection (2.32).
 
@@ -247,16 +457,20 @@ class LuGreParams:
         Returns:
             ``(F, v1)``: the friction torque to hold over the substep [N m] and the end velocity.
         """
-        g = float(self.g(float(v0)))
-        x = self.sigma0 * abs(v0) / g * h
-        E = math.exp(-x)
-        P = h * phi(x)
-        s2 = self.sigma2[0] if v_free >= 0.0 else self.sigma2[1]  # type: ignore[index]  # a Pair after __post_init__
-        c0 = self.sigma0 * E * z0 + self.sigma1 / h * (E - 1.0) * z0
-        c1 = self.sigma0 * P + self.sigma1 * P / h + s2
-        v1 = (v_free - h * w * c0) / (1.0 + h * w * c1)
-        F = c0 + c1 * v1
+        v0, v_free = float(v0), float(v_free)
+        s2 = side(*self.sigma2, v_free)  # type: ignore[misc]  # a Pair after __post_init__
+        F, v1, _ = lugre_implicit_step(
+            self.sigma0, self.sigma1, s2, self._g(v0), float(z0), v0, v_free, float(w), float(h)
+        )
         return F, v1
+
+
+def _stribeck_torque(s2: Pair, tc: Pair, ts: Pair, vs: Pair, v: np.ndarray | float) -> np.ndarray | float:
+    """:func:`stribeck_torque` with the columns of the direction of ``v``, for a number or an array."""
+    if isinstance(v, float):
+        return stribeck_torque(side(*tc, v), side(*ts, v), side(*vs, v), side(*s2, v), v)
+    shape, (vf,) = _flat(v)
+    return _shaped(shape, _static_torques(*_pairs(s2, tc, ts, vs), vf))
 
 
 def _check_stribeck(owner: str, tau_c: Pair, tau_s: Pair) -> None:
@@ -284,6 +498,14 @@ class CoulombViscous:
         object.__setattr__(self, "tau_c", _pair("CoulombViscous", "tau_c", self.tau_c, strict=False))
         object.__setattr__(self, "sigma2", _pair("CoulombViscous", "sigma2", self.sigma2, strict=False))
 
+    @property
+    def columns(self) -> tuple[Pair, Pair, Pair]:
+        """``(tau_c, tau_s, v_s)`` of the equivalent static Stribeck map: ``tau_s = tau_c``, ``v_s = 1``.
+
+        Its level ``tau_c + 0 exp(...)`` (:func:`stribeck_level`) is ``tau_c`` exactly.
+        """
+        return self.tau_c, self.tau_c, (1.0, 1.0)  # type: ignore[return-value]  # a Pair after __post_init__
+
     def level(self, v: float) -> float:
         """Sliding friction magnitude at speed ``v`` without the viscous part [N m]."""
         return float(_select(self.tau_c, v))  # type: ignore[arg-type]  # a Pair after __post_init__
@@ -297,6 +519,8 @@ class CoulombViscous:
 
         ``eps > 0`` regularises the sign (:func:`sliding_sign`); the plant uses ``eps = 0``.
         """
+        if eps == 0.0:  # the plant's law: the static map with tau_s = tau_c
+            return _stribeck_torque(self.sigma2, self.tau_c, self.tau_c, (1.0, 1.0), v)  # type: ignore[arg-type]  # a Pair after __post_init__
         return _select(self.tau_c, v) * sliding_sign(v, eps) + _select(self.sigma2, v) * v  # type: ignore[arg-type]  # a Pair after __post_init__
 
 
@@ -324,19 +548,24 @@ class StribeckStatic:
         object.__setattr__(self, "sigma2", _pair(owner, "sigma2", self.sigma2, strict=False))
         _check_stribeck(owner, self.tau_c, self.tau_s)  # type: ignore[arg-type]  # a Pair after __post_init__
 
+    @property
+    def columns(self) -> tuple[Pair, Pair, Pair]:
+        """``(tau_c, tau_s, v_s)``, the (+, -) columns of (2.29)."""
+        return self.tau_c, self.tau_s, self.v_s  # type: ignore[return-value]  # a Pair after __post_init__
+
     def level(self, v: float) -> float:
         """Sliding friction magnitude (2.29) at speed ``v`` without the viscous part [N m]."""
-        tc, ts, vs = (float(_select(p, v)) for p in (self.tau_c, self.tau_s, self.v_s))  # type: ignore[arg-type]  # a Pair after __post_init__
-        return tc + (ts - tc) * math.exp(-((v / vs) ** 2))
+        v = float(v)
+        tc, ts, vs = self.tau_c, self.tau_s, self.v_s
+        return stribeck_level(side(*tc, v), side(*ts, v), side(*vs, v), v)  # type: ignore[misc]  # a Pair after __post_init__
 
     def breakaway(self, direction: float) -> float:
         """Largest static friction when pushed in ``direction`` [N m]."""
         return float(_select(self.tau_s, direction))  # type: ignore[arg-type]  # a Pair after __post_init__
 
     def torque(self, v: np.ndarray | float) -> np.ndarray | float:
-        """The friction torque while sliding (0 at ``v = 0``) [N m]."""
-        tc, ts, vs, s2 = (_select(p, v) for p in (self.tau_c, self.tau_s, self.v_s, self.sigma2))  # type: ignore[arg-type]  # a Pair after __post_init__
-        return (tc + (ts - tc) * np.exp(-((np.asarray(v) / vs) ** 2))) * np.sign(v) + s2 * v
+        """The friction torque while sliding (0 at ``v = 0``) [N m] (:func:`stribeck_torque`)."""
+        return _stribeck_torque(self.sigma2, self.tau_c, self.tau_s, self.v_s, v)  # type: ignore[arg-type]  # a Pair after __post_init__
 
 
 StaticFriction = CoulombViscous | StribeckStatic
@@ -346,25 +575,19 @@ def static_implicit_step(model: StaticFriction, v0: float, v_free: float, w: flo
     """Friction torque and end velocity of a backward-Euler substep with a set-valued static map.
 
     The arm slides on with ``v1 = v_free - h w (level sgn(v1) + sigma2 v1)`` (viscous part
-    implicit; ``level`` the sliding friction at the current speed, the breakaway torque
-    when the arm is stopped or reverses) if that leaves a speed in the direction of
+    implicit; ``level`` the sliding friction at the current speed, the breakaway torque of
+    the push's direction when the arm is stopped or reverses, :func:`set_valued_level`) if that leaves a speed in the direction of
     ``v_free``; otherwise it sticks, ``v1 = 0``, with the static friction
-    ``F = v_free / (h w)``, whose magnitude is then at most ``level``.
+    ``F = v_free / (h w)``, whose magnitude is then at most ``level`` (:func:`set_valued_step`).
 
     Returns:
         ``(F, v1)`` [N m, rad/s].
     """
-    stop = v_free / (h * w)
-    if v_free == 0.0:
-        return stop, 0.0
-    sgn = 1.0 if v_free > 0.0 else -1.0
-    level = model.level(v0 if v0 * v_free > 0.0 else 0.0)
-    s2 = float(_select(model.sigma2, sgn))  # type: ignore[arg-type]  # a Pair after __post_init__
-    speed = (abs(v_free) - h * w * level) / (1.0 + h * w * s2)
-    if speed <= 0.0:
-        return stop, 0.0  # |stop| <= level <= breakaway: the arm sticks
-    v1 = sgn * speed
-    return sgn * level + s2 * v1, v1
+    v0, v_free = float(v0), float(v_free)
+    level = set_valued_level(*_pairs(*model.columns), v0, v_free)
+    s2 = side(*model.sigma2, v_free)  # type: ignore[misc]  # a Pair after __post_init__
+    F, v1 = set_valued_step(level, s2, v_free, float(w), float(h))
+    return F, v1
 
 
 @dataclass(frozen=True)

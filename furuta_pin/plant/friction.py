@@ -17,7 +17,6 @@ compose them into :class:`furuta_pin.sim.simulator.Plant`:
 from __future__ import annotations
 
 import logging
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -32,6 +31,11 @@ from furuta_pin.model.friction import (
     StribeckStatic,
     acosta_table2_inertia,
     acosta_table2_lugre,
+    lugre_implicit_step,
+    lugre_z_step,
+    set_valued_level,
+    set_valued_step,
+    stribeck_level,
 )
 from furuta_pin.plant.base import COMPONENT_DAMPING, COMPONENT_FRICTION, ComponentKernel, PlantComponent
 from furuta_pin.validate import require_number
@@ -75,7 +79,7 @@ def friction_params(
     """The flat parameter vector of a friction law on ``joint`` (the kernels' layout).
 
     A :class:`CoulombViscous` map is the static Stribeck map with ``tau_s = tau_c`` (its level
-    ``tau_c + 0 * exp(...)`` is ``tau_c`` exactly) and ``v_s = 1``.
+    ``tau_c + 0 * exp(...)`` is ``tau_c`` exactly) and ``v_s = 1`` (its ``columns``).
     """
     prm = np.zeros(N_FRICTION_PARAMS)
     prm[_F_JOINT], prm[_F_TORQUE] = float(joint), 1.0 if command_is_torque else 0.0
@@ -83,10 +87,8 @@ def friction_params(
     if isinstance(fr, LuGreParams):
         prm[_F_LUGRE], prm[_F_S0], prm[_F_S1] = 1.0, fr.sigma0, fr.sigma1
         pairs = (fr.sigma2, fr.tau_c, fr.tau_s, fr.v_s)
-    elif isinstance(fr, StribeckStatic):
-        pairs = (fr.sigma2, fr.tau_c, fr.tau_s, fr.v_s)
     else:
-        pairs = (fr.sigma2, fr.tau_c, fr.tau_c, (1.0, 1.0))
+        pairs = (fr.sigma2, *fr.columns)
     for k, pair in zip((_F_S2, _F_TC, _F_TS, _F_VS), pairs):
         prm[k], prm[k + 1] = pair  # type: ignore[misc]  # a Pair after __post_init__
     return prm
@@ -101,54 +103,32 @@ def _side(prm: np.ndarray, k: int, v: float) -> float:
 
 @njit
 def _level(prm: np.ndarray, v: float) -> float:
-    """The Stribeck curve (2.29) ``tc + (ts - tc) exp(-(v / vs)^2)`` for the direction of ``v`` [N m]."""
-    tc, ts, vs = _side(prm, _F_TC, v), _side(prm, _F_TS, v), _side(prm, _F_VS, v)
-    return tc + (ts - tc) * math.exp(-((v / vs) ** 2))
-
-
-@njit
-def _phi(x: float) -> float:
-    """``(1 - exp(-x)) / x``, 1 at 0 (as :func:`furuta_pin.model.friction.phi`)."""
-    if x < 1e-8:
-        return 1.0 - 0.5 * x
-    return -math.expm1(-x) / x
+    """:func:`~furuta_pin.model.friction.stribeck_level` (2.29) with the columns of the direction of ``v`` [N m]."""
+    return stribeck_level(_side(prm, _F_TC, v), _side(prm, _F_TS, v), _side(prm, _F_VS, v), v)
 
 
 @njit
 def _static_step(prm: np.ndarray, v0: float, v_free: float, w: float, h: float) -> tuple[float, float]:
-    """The set-valued static map's backward-Euler substep ``(F, v1)`` (model.friction.static_implicit_step).
+    """:func:`~furuta_pin.model.friction.set_valued_step` ``(F, v1)`` with the map's level and viscous column.
 
-    The stick/slip decision is on the sign of the sliding speed alone (``speed <= 0``: stick),
-    the same comparison in every engine.
+    The level is :func:`~furuta_pin.model.friction.set_valued_level`: the sliding friction at
+    the current speed, the breakaway torque of the push's direction when the joint is
+    stopped or reverses (as :func:`furuta_pin.model.friction.static_implicit_step`).
     """
-    stop = v_free / (h * w)
-    if v_free == 0.0:
-        return stop, 0.0
-    sgn = 1.0 if v_free > 0.0 else -1.0
-    level = _level(prm, v0 if v0 * v_free > 0.0 else 0.0)
-    s2 = _side(prm, _F_S2, sgn)
-    speed = (abs(v_free) - h * w * level) / (1.0 + h * w * s2)
-    if speed <= 0.0:
-        return stop, 0.0
-    v1 = sgn * speed
-    return sgn * level + s2 * v1, v1
+    tc, ts, vs = (prm[_F_TC], prm[_F_TC + 1]), (prm[_F_TS], prm[_F_TS + 1]), (prm[_F_VS], prm[_F_VS + 1])
+    level = set_valued_level(tc, ts, vs, v0, v_free)
+    return set_valued_step(level, _side(prm, _F_S2, v_free), v_free, w, h)
 
 
 @njit
 def _lugre_step(
     prm: np.ndarray, z0: float, v0: float, v_free: float, w: float, h: float
 ) -> tuple[float, float]:
-    """LuGre's linearly implicit substep ``(F, c1)`` (model.friction.LuGreParams.implicit_step), with ``c1 = dF/dv1``."""
-    s0, s1 = prm[_F_S0], prm[_F_S1]
-    g = _level(prm, v0)
-    x = s0 * abs(v0) / g * h
-    E = math.exp(-x)
-    P = h * _phi(x)
-    s2 = _side(prm, _F_S2, v_free)
-    c0 = s0 * E * z0 + s1 / h * (E - 1.0) * z0
-    c1 = s0 * P + s1 * P / h + s2
-    v1 = (v_free - h * w * c0) / (1.0 + h * w * c1)
-    return c0 + c1 * v1, c1
+    """:func:`~furuta_pin.model.friction.lugre_implicit_step`'s ``(F, c1)``, with ``c1 = dF/dv1``."""
+    F, _, c1 = lugre_implicit_step(
+        prm[_F_S0], prm[_F_S1], _side(prm, _F_S2, v_free), _level(prm, v0), z0, v0, v_free, w, h
+    )
+    return F, c1
 
 
 @njit
@@ -190,9 +170,7 @@ def friction_z_step(prm: np.ndarray, z: float, v: float, h: float) -> float:
     """LuGre's bristle state after ``h`` at the constant velocity ``v`` (exact, (2.28)); 0 for a static map."""
     if prm[_F_LUGRE] == 0.0:
         return 0.0
-    a = prm[_F_S0] * abs(v) / _level(prm, v)
-    x = a * h
-    return z * math.exp(-x) + v * h * _phi(x)
+    return lugre_z_step(prm[_F_S0], _level(prm, v), z, v, h)
 
 
 class PendulumDamping(PlantComponent):
