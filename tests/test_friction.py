@@ -313,4 +313,7 @@ def test_plant_kernels_hold_no_copy_of_a_law():
 
     src = inspect.getsource(pf)
     assert not any(f in src for f in ("math.exp", "np.exp", "expm1", "import math"))
-    assert pf.stribeck_level is __import__("furuta_pin.model.friction", fromlist=["x"]).stribeck_level
+    from furuta_pin.model import friction as mf
+
+    for name in ("stribeck_g", "static_map_step", "lugre_implicit_step", "lugre_z_step"):
+        assert getattr(pf, name) is getattr(mf, name)

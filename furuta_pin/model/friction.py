@@ -46,6 +46,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -70,7 +71,10 @@ __all__ = [
     "set_valued_step",
     "side",
     "sliding_sign",
+    "static_map_step",
+    "stribeck_g",
     "stribeck_level",
+    "stribeck_torque",
 ]
 
 logger = logging.getLogger(__name__)
@@ -207,6 +211,14 @@ def lugre_implicit_step(
 
 
 @njit
+def stribeck_g(tau_c: Pair, tau_s: Pair, v_s: Pair, v: float) -> float:
+    """:func:`stribeck_level` (2.29) with the ``(positive, negative)`` columns of the direction of ``v`` [N m]."""
+    return stribeck_level(
+        side(tau_c[0], tau_c[1], v), side(tau_s[0], tau_s[1], v), side(v_s[0], v_s[1], v), v
+    )
+
+
+@njit
 def set_valued_level(tau_c: Pair, tau_s: Pair, v_s: Pair, v0: float, v_free: float) -> float:
     """The friction level a set-valued static map opposes over a substep [N m].
 
@@ -216,11 +228,10 @@ def set_valued_level(tau_c: Pair, tau_s: Pair, v_s: Pair, v0: float, v_free: flo
     Arguments are the ``(positive, negative)`` columns; ``tau_s = tau_c`` is Coulomb's.
     """
     if v0 * v_free > 0.0:
-        d, v = v0, v0
-    else:
-        d, v = v_free, 0.0
+        return stribeck_g(tau_c, tau_s, v_s, v0)
+    d = v_free
     return stribeck_level(
-        side(tau_c[0], tau_c[1], d), side(tau_s[0], tau_s[1], d), side(v_s[0], v_s[1], d), v
+        side(tau_c[0], tau_c[1], d), side(tau_s[0], tau_s[1], d), side(v_s[0], v_s[1], d), 0.0
     )
 
 
@@ -257,13 +268,49 @@ def stribeck_torque(tau_c: float, tau_s: float, v_s: float, sigma2: float, v: fl
     return stribeck_level(tau_c, tau_s, v_s, v) * sgn + sigma2 * v
 
 
+@njit
+def static_map_step(
+    sigma2: Pair, tau_c: Pair, tau_s: Pair, v_s: Pair, v0: float, v_free: float, w: float, h: float
+) -> tuple[float, float]:
+    """:func:`set_valued_step` ``(F, v1)`` of a static map given by its ``(positive, negative)`` columns.
+
+    The level is :func:`set_valued_level` (the curve at ``v0`` while sliding on, the breakaway
+    level of the push's direction when stopped or reversing), the viscous column that of ``v_free``.
+    """
+    level = set_valued_level(tau_c, tau_s, v_s, v0, v_free)
+    return set_valued_step(level, side(sigma2[0], sigma2[1], v_free), v_free, w, h)
+
+
+@njit
+def _lugre_z_step(sigma0: float, tc: Pair, ts: Pair, vs: Pair, z: float, v: float, h: float) -> float:
+    return lugre_z_step(sigma0, stribeck_g(tc, ts, vs, v), z, v, h)
+
+
+@njit
+def _lugre_implicit(
+    s0: float,
+    s1: float,
+    s2: Pair,
+    tc: Pair,
+    ts: Pair,
+    vs: Pair,
+    z0: float,
+    v0: float,
+    v_free: float,
+    w: float,
+    h: float,
+) -> tuple[float, float, float]:
+    g = stribeck_g(tc, ts, vs, v0)
+    return lugre_implicit_step(s0, s1, side(s2[0], s2[1], v_free), g, z0, v0, v_free, w, h)
+
+
 # ------------------------------------------------------------------ array forms (loops over the scalar laws)
 @njit
 def _levels(tc: Pair, ts: Pair, vs: Pair, v: np.ndarray) -> np.ndarray:
     out = np.empty(v.size)
     for k in range(v.size):
         vk = v[k]
-        out[k] = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+        out[k] = stribeck_g(tc, ts, vs, vk)
     return out
 
 
@@ -272,7 +319,7 @@ def _z_dots(sigma0: float, tc: Pair, ts: Pair, vs: Pair, z: np.ndarray, v: np.nd
     out = np.empty(v.size)
     for k in range(v.size):
         vk = v[k]
-        g = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+        g = stribeck_g(tc, ts, vs, vk)
         out[k] = lugre_z_dot(sigma0, g, z[k], vk)
     return out
 
@@ -284,7 +331,7 @@ def _torques(
     out = np.empty(v.size)
     for k in range(v.size):
         vk = v[k]
-        g = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+        g = stribeck_g(tc, ts, vs, vk)
         out[k] = lugre_torque(s0, s1, side(s2[0], s2[1], vk), g, z[k], vk)
     return out
 
@@ -296,19 +343,23 @@ def _z_series(sigma0: float, tc: Pair, ts: Pair, vs: Pair, v: np.ndarray, h: flo
     z[0] = zk
     for k in range(v.size):
         vk = v[k]
-        g = stribeck_level(side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk), vk)
+        g = stribeck_g(tc, ts, vs, vk)
         zk = lugre_z_step(sigma0, g, zk, vk, h)
         z[k + 1] = zk
     return z
 
 
 @njit
+def _static_torque(s2: Pair, tc: Pair, ts: Pair, vs: Pair, v: float) -> float:
+    tck, tsk, vsk = side(tc[0], tc[1], v), side(ts[0], ts[1], v), side(vs[0], vs[1], v)
+    return stribeck_torque(tck, tsk, vsk, side(s2[0], s2[1], v), v)
+
+
+@njit
 def _static_torques(s2: Pair, tc: Pair, ts: Pair, vs: Pair, v: np.ndarray) -> np.ndarray:
     out = np.empty(v.size)
     for k in range(v.size):
-        vk = v[k]
-        tck, tsk, vsk = side(tc[0], tc[1], vk), side(ts[0], ts[1], vk), side(vs[0], vs[1], vk)
-        out[k] = stribeck_torque(tck, tsk, vsk, side(s2[0], s2[1], vk), vk)
+        out[k] = _static_torque(s2, tc, ts, vs, v[k])
     return out
 
 
@@ -318,8 +369,15 @@ def _flat(*arrays: np.ndarray | float) -> tuple[tuple[int, ...], list[np.ndarray
     return parts[0].shape, [np.ascontiguousarray(p).reshape(-1) for p in parts]
 
 
-def _pairs(*pairs: Pair | float) -> tuple[Pair, ...]:
-    return tuple((float(p[0]), float(p[1])) for p in pairs)  # type: ignore[index]  # a Pair after __post_init__
+def _p(field: Pair | float) -> Pair:
+    """A per-direction field as the ``(positive, negative)`` float pair it is after ``__post_init__``."""
+    return cast(Pair, field)
+
+
+def _col(field: Pair | float, v: float) -> float:
+    """:func:`side` of a per-direction field for the direction of ``v``."""
+    pair = _p(field)
+    return side(pair[0], pair[1], v)
 
 
 def _shaped(shape: tuple[int, ...], flat: np.ndarray) -> np.ndarray:
@@ -376,32 +434,30 @@ class LuGreParams:
         if isinstance(v, float):
             return self._g(v)
         shape, (vf,) = _flat(v)
-        return _shaped(shape, _levels(*_pairs(self.tau_c, self.tau_s, self.v_s), vf))
+        return _shaped(shape, _levels(_p(self.tau_c), _p(self.tau_s), _p(self.v_s), vf))
 
     def _g(self, v: float) -> float:
         """:func:`stribeck_level` (2.29) with the column of the direction of ``v`` [N m]."""
-        tc, ts, vs = self.tau_c, self.tau_s, self.v_s
-        return stribeck_level(side(*tc, v), side(*ts, v), side(*vs, v), v)  # type: ignore[misc]  # a Pair after __post_init__
+        return stribeck_g(_p(self.tau_c), _p(self.tau_s), _p(self.v_s), v)
 
     def z_dot(self, z: np.ndarray | float, v: np.ndarray | float) -> np.ndarray | float:
         """The bristle rate (2.28) [rad/s] (:func:`lugre_z_dot`)."""
         if isinstance(z, float) and isinstance(v, float):
             return lugre_z_dot(self.sigma0, self._g(v), z, v)
         shape, (zf, vf) = _flat(z, v)
-        return _shaped(shape, _z_dots(self.sigma0, *_pairs(self.tau_c, self.tau_s, self.v_s), zf, vf))
+        return _shaped(shape, _z_dots(self.sigma0, _p(self.tau_c), _p(self.tau_s), _p(self.v_s), zf, vf))
 
     def torque(self, z: np.ndarray | float, v: np.ndarray | float) -> np.ndarray | float:
         """The friction torque (2.30) opposing the motion [N m] (:func:`lugre_torque`)."""
         if isinstance(z, float) and isinstance(v, float):
-            s2 = side(*self.sigma2, v)  # type: ignore[misc]  # a Pair after __post_init__
-            return lugre_torque(self.sigma0, self.sigma1, s2, self._g(v), z, v)
+            return lugre_torque(self.sigma0, self.sigma1, _col(self.sigma2, v), self._g(v), z, v)
         shape, (zf, vf) = _flat(z, v)
-        pairs = _pairs(self.sigma2, self.tau_c, self.tau_s, self.v_s)
-        return _shaped(shape, _torques(self.sigma0, self.sigma1, *pairs, zf, vf))
+        s2, tc, ts, vs = _p(self.sigma2), _p(self.tau_c), _p(self.tau_s), _p(self.v_s)
+        return _shaped(shape, _torques(self.sigma0, self.sigma1, s2, tc, ts, vs, zf, vf))
 
     def steady_state_torque(self, v: np.ndarray | float) -> np.ndarray | float:
         """The friction torque at constant velocity, ``g(v) sgn(v) + sigma2 v`` ((2.33) + viscous) [N m]."""
-        return _stribeck_torque(self.sigma2, self.tau_c, self.tau_s, self.v_s, v)  # type: ignore[arg-type]  # a Pair after __post_init__
+        return _stribeck_torque(self.sigma2, self.tau_c, self.tau_s, self.v_s, v)
 
     def z_steady(self, v: np.ndarray | float) -> np.ndarray | float:
         """The bristle deflection at constant velocity, ``g(v) sgn(v) / sigma0`` (2.32) [rad]."""
@@ -413,8 +469,8 @@ class LuGreParams:
         ``z(h) = z e^{-a h} + v h phi(a h)``, ``a = sigma0 |v| / g(v)`` (:func:`lugre_z_step`):
         stable for any ``sigma0``.
         """
-        v = float(v)
-        return lugre_z_step(self.sigma0, self._g(v), float(z), v, float(h))
+        tc, ts, vs = _p(self.tau_c), _p(self.tau_s), _p(self.v_s)
+        return _lugre_z_step(self.sigma0, tc, ts, vs, float(z), float(v), float(h))
 
     def z_series(self, v: np.ndarray, h: float, z0: float = 0.0) -> np.ndarray:
         """The bristle state after each of a series of substeps of held velocities ``v`` [rad].
@@ -422,8 +478,8 @@ class LuGreParams:
         :func:`lugre_z_step` applied in turn (the same compiled law as :meth:`z_step`); returns ``z`` at the ``len(v) + 1`` substep ends, ``z0`` first.
         """
         vf = np.ascontiguousarray(v, dtype=float).reshape(-1)
-        pairs = _pairs(self.tau_c, self.tau_s, self.v_s)
-        z: np.ndarray = _z_series(self.sigma0, *pairs, vf, float(h), float(z0))
+        tc, ts, vs = _p(self.tau_c), _p(self.tau_s), _p(self.v_s)
+        z: np.ndarray = _z_series(self.sigma0, tc, ts, vs, vf, float(h), float(z0))
         return z
 
     def mirrored(self) -> LuGreParams:
@@ -457,20 +513,20 @@ class LuGreParams:
         Returns:
             ``(F, v1)``: the friction torque to hold over the substep [N m] and the end velocity.
         """
-        v0, v_free = float(v0), float(v_free)
-        s2 = side(*self.sigma2, v_free)  # type: ignore[misc]  # a Pair after __post_init__
-        F, v1, _ = lugre_implicit_step(
-            self.sigma0, self.sigma1, s2, self._g(v0), float(z0), v0, v_free, float(w), float(h)
-        )
+        s2, tc, ts, vs = _p(self.sigma2), _p(self.tau_c), _p(self.tau_s), _p(self.v_s)
+        args = (float(z0), float(v0), float(v_free), float(w), float(h))
+        F, v1, _ = _lugre_implicit(self.sigma0, self.sigma1, s2, tc, ts, vs, *args)
         return F, v1
 
 
-def _stribeck_torque(s2: Pair, tc: Pair, ts: Pair, vs: Pair, v: np.ndarray | float) -> np.ndarray | float:
+def _stribeck_torque(
+    s2: Pair | float, tc: Pair | float, ts: Pair | float, vs: Pair | float, v: np.ndarray | float
+) -> np.ndarray | float:
     """:func:`stribeck_torque` with the columns of the direction of ``v``, for a number or an array."""
     if isinstance(v, float):
-        return stribeck_torque(side(*tc, v), side(*ts, v), side(*vs, v), side(*s2, v), v)
+        return _static_torque(_p(s2), _p(tc), _p(ts), _p(vs), v)
     shape, (vf,) = _flat(v)
-    return _shaped(shape, _static_torques(*_pairs(s2, tc, ts, vs), vf))
+    return _shaped(shape, _static_torques(_p(s2), _p(tc), _p(ts), _p(vs), vf))
 
 
 def _check_stribeck(owner: str, tau_c: Pair, tau_s: Pair) -> None:
@@ -520,7 +576,7 @@ class CoulombViscous:
         ``eps > 0`` regularises the sign (:func:`sliding_sign`); the plant uses ``eps = 0``.
         """
         if eps == 0.0:  # the plant's law: the static map with tau_s = tau_c
-            return _stribeck_torque(self.sigma2, self.tau_c, self.tau_c, (1.0, 1.0), v)  # type: ignore[arg-type]  # a Pair after __post_init__
+            return _stribeck_torque(self.sigma2, *self.columns, v)
         return _select(self.tau_c, v) * sliding_sign(v, eps) + _select(self.sigma2, v) * v  # type: ignore[arg-type]  # a Pair after __post_init__
 
 
@@ -556,8 +612,7 @@ class StribeckStatic:
     def level(self, v: float) -> float:
         """Sliding friction magnitude (2.29) at speed ``v`` without the viscous part [N m]."""
         v = float(v)
-        tc, ts, vs = self.tau_c, self.tau_s, self.v_s
-        return stribeck_level(side(*tc, v), side(*ts, v), side(*vs, v), v)  # type: ignore[misc]  # a Pair after __post_init__
+        return stribeck_g(_p(self.tau_c), _p(self.tau_s), _p(self.v_s), v)
 
     def breakaway(self, direction: float) -> float:
         """Largest static friction when pushed in ``direction`` [N m]."""
@@ -565,7 +620,7 @@ class StribeckStatic:
 
     def torque(self, v: np.ndarray | float) -> np.ndarray | float:
         """The friction torque while sliding (0 at ``v = 0``) [N m] (:func:`stribeck_torque`)."""
-        return _stribeck_torque(self.sigma2, self.tau_c, self.tau_s, self.v_s, v)  # type: ignore[arg-type]  # a Pair after __post_init__
+        return _stribeck_torque(self.sigma2, self.tau_c, self.tau_s, self.v_s, v)
 
 
 StaticFriction = CoulombViscous | StribeckStatic
@@ -583,10 +638,8 @@ def static_implicit_step(model: StaticFriction, v0: float, v_free: float, w: flo
     Returns:
         ``(F, v1)`` [N m, rad/s].
     """
-    v0, v_free = float(v0), float(v_free)
-    level = set_valued_level(*_pairs(*model.columns), v0, v_free)
-    s2 = side(*model.sigma2, v_free)  # type: ignore[misc]  # a Pair after __post_init__
-    F, v1 = set_valued_step(level, s2, v_free, float(w), float(h))
+    tc, ts, vs = model.columns
+    F, v1 = static_map_step(_p(model.sigma2), tc, ts, vs, float(v0), float(v_free), float(w), float(h))
     return F, v1
 
 

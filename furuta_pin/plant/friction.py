@@ -33,9 +33,8 @@ from furuta_pin.model.friction import (
     acosta_table2_lugre,
     lugre_implicit_step,
     lugre_z_step,
-    set_valued_level,
-    set_valued_step,
-    stribeck_level,
+    static_map_step,
+    stribeck_g,
 )
 from furuta_pin.plant.base import COMPONENT_DAMPING, COMPONENT_FRICTION, ComponentKernel, PlantComponent
 from furuta_pin.validate import require_number
@@ -102,22 +101,22 @@ def _side(prm: np.ndarray, k: int, v: float) -> float:
 
 
 @njit
+def _pair(prm: np.ndarray, k: int) -> tuple[float, float]:
+    """The ``(positive, negative)`` pair at ``k``."""
+    return prm[k], prm[k + 1]
+
+
+@njit
 def _level(prm: np.ndarray, v: float) -> float:
     """:func:`~furuta_pin.model.friction.stribeck_level` (2.29) with the columns of the direction of ``v`` [N m]."""
-    return stribeck_level(_side(prm, _F_TC, v), _side(prm, _F_TS, v), _side(prm, _F_VS, v), v)
+    return stribeck_g(_pair(prm, _F_TC), _pair(prm, _F_TS), _pair(prm, _F_VS), v)
 
 
 @njit
 def _static_step(prm: np.ndarray, v0: float, v_free: float, w: float, h: float) -> tuple[float, float]:
-    """:func:`~furuta_pin.model.friction.set_valued_step` ``(F, v1)`` with the map's level and viscous column.
-
-    The level is :func:`~furuta_pin.model.friction.set_valued_level`: the sliding friction at
-    the current speed, the breakaway torque of the push's direction when the joint is
-    stopped or reverses (as :func:`furuta_pin.model.friction.static_implicit_step`).
-    """
-    tc, ts, vs = (prm[_F_TC], prm[_F_TC + 1]), (prm[_F_TS], prm[_F_TS + 1]), (prm[_F_VS], prm[_F_VS + 1])
-    level = set_valued_level(tc, ts, vs, v0, v_free)
-    return set_valued_step(level, _side(prm, _F_S2, v_free), v_free, w, h)
+    """:func:`~furuta_pin.model.friction.static_map_step` ``(F, v1)`` on the kernel's parameter vector."""
+    tc, ts, vs = _pair(prm, _F_TC), _pair(prm, _F_TS), _pair(prm, _F_VS)
+    return static_map_step(_pair(prm, _F_S2), tc, ts, vs, v0, v_free, w, h)
 
 
 @njit
