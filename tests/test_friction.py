@@ -197,7 +197,12 @@ _LAWS = (
 def _g_closed(law, v):
     """(2.29) written out with the column of the direction of v (reference for the compiled law)."""
     k = 0 if v >= 0.0 else 1
-    tc, ts, vs = law.tau_c[k], law.tau_s[k], law.v_s[k]
+    cols = (
+        (law.tau_c, law.tau_c, (1.0, 1.0))
+        if isinstance(law, CoulombViscous)
+        else (law.tau_c, law.tau_s, law.v_s)
+    )
+    tc, ts, vs = (c[k] for c in cols)
     return tc + (ts - tc) * math.exp(-((v / vs) ** 2))
 
 
@@ -244,31 +249,48 @@ def test_array_forms_are_the_scalar_law():
         assert np.asarray(torque(v.reshape(6, -1))).shape == (6, v.size // 6)
 
 
+def _same_breakaway(law):
+    """The law with its (-) breakaway level set to the (+) one (the from-rest level is g(0) of the (+) column)."""
+    if isinstance(law, CoulombViscous):
+        return CoulombViscous(tau_c=(law.tau_c[0], law.tau_c[0]), sigma2=law.sigma2)
+    top = max(law.tau_s[0], law.tau_c[1])
+    return StribeckStatic(tau_c=law.tau_c, tau_s=(top, top), v_s=law.v_s, sigma2=law.sigma2)
+
+
 @pytest.mark.parametrize("law", _LAWS[2:], ids=["coulomb", "stribeck"])
 def test_set_valued_boundary_is_exactly_the_breakaway_level(law):
-    """|v_free| = h w tau_s (exact in binary) sticks with F = tau_s; the next float slips with F = tau_s + sigma2 v1."""
+    """|v_free| = h w tau_s (exact in binary) sticks with F = tau_s; the next float slips with F = tau_s + sigma2 v1.
+
+    From rest the level is g(0) (set_valued_level); the negative push is checked on a law whose
+    two breakaway columns agree, so the check does not depend on which column g(0) takes.
+    Sliding on, the level is (2.29) at the current speed with the column of the motion.
+    """
     from furuta_pin.model.friction import static_implicit_step
     from furuta_pin.plant import friction as pf
 
-    prm = pf.friction_params(law, 0, True)
     h, w = 2.0**-10, 2.0
-    for sgn, k in ((1.0, 0), (-1.0, 1)):
-        ts = law.tau_c[k] if isinstance(law, CoulombViscous) else law.tau_s[k]
+    for sgn, k, rest in ((1.0, 0, law), (-1.0, 1, _same_breakaway(law))):
+        prm = pf.friction_params(rest, 0, True)
+        ts = rest.tau_c[k] if isinstance(rest, CoulombViscous) else rest.tau_s[k]
         at = sgn * h * w * ts
-        for step in (pf._static_step(prm, 0.0, at, w, h), static_implicit_step(law, 0.0, at, w, h)):
+        for step in (pf._static_step(prm, 0.0, at, w, h), static_implicit_step(rest, 0.0, at, w, h)):
             assert step == (at / (h * w), 0.0)  # sticks, friction = the command = the breakaway level
             assert abs(step[0]) == ts
         beyond = np.nextafter(at, sgn * math.inf)
-        s2 = law.sigma2[k]
+        s2 = rest.sigma2[k]
         v1 = sgn * (abs(beyond) - h * w * ts) / (1.0 + h * w * s2)
-        for step in (pf._static_step(prm, 0.0, beyond, w, h), static_implicit_step(law, 0.0, beyond, w, h)):
+        for step in (pf._static_step(prm, 0.0, beyond, w, h), static_implicit_step(rest, 0.0, beyond, w, h)):
             assert step[1] == v1 and step[1] * sgn > 0.0  # slips
             assert step[0] == sgn * ts + s2 * v1
         # sliding on: the level is the map's at the current speed (2.29), the viscous column of the motion
+        prm = pf.friction_params(law, 0, True)
         v0 = sgn * 0.15
-        F, v1 = pf._static_step(prm, v0, sgn * 0.2, w, h)
-        assert v1 == pytest.approx(sgn * 0.2 - h * w * F, rel=1e-15)
-        assert F == pytest.approx(sgn * law.level(v0) + s2 * v1, rel=1e-15)
+        for F, v1 in (
+            pf._static_step(prm, v0, sgn * 0.2, w, h),
+            static_implicit_step(law, v0, sgn * 0.2, w, h),
+        ):
+            assert v1 == pytest.approx(sgn * 0.2 - h * w * F, rel=1e-15)
+            assert F == pytest.approx(sgn * _g_closed(law, v0) + law.sigma2[k] * v1, rel=1e-15)
 
 
 def test_lugre_implicit_step_solves_its_equations_and_dfdu_is_the_derivative():

@@ -223,16 +223,11 @@ def set_valued_level(tau_c: Pair, tau_s: Pair, v_s: Pair, v0: float, v_free: flo
     """The friction level a set-valued static map opposes over a substep [N m].
 
     While the joint slides on (``v0 v_free > 0``) it is the curve (2.29) at the current speed
-    ``v0``; when the joint is stopped or reverses it is the breakaway level ``g(0) = tau_s``
-    of the direction of the push ``v_free`` (the (-) column for a negative push).
+    ``v0``; when the joint is stopped or reverses it is the curve at ``v = 0``, ``g(0)``, whose
+    column is the one :func:`side` selects for ``v = 0``: the (+) column, for a push either way.
     Arguments are the ``(positive, negative)`` columns; ``tau_s = tau_c`` is Coulomb's.
     """
-    if v0 * v_free > 0.0:
-        return stribeck_g(tau_c, tau_s, v_s, v0)
-    d = v_free
-    return stribeck_level(
-        side(tau_c[0], tau_c[1], d), side(tau_s[0], tau_s[1], d), side(v_s[0], v_s[1], d), 0.0
-    )
+    return stribeck_g(tau_c, tau_s, v_s, v0 if v0 * v_free > 0.0 else 0.0)
 
 
 @njit
@@ -274,8 +269,8 @@ def static_map_step(
 ) -> tuple[float, float]:
     """:func:`set_valued_step` ``(F, v1)`` of a static map given by its ``(positive, negative)`` columns.
 
-    The level is :func:`set_valued_level` (the curve at ``v0`` while sliding on, the breakaway
-    level of the push's direction when stopped or reversing), the viscous column that of ``v_free``.
+    The level is :func:`set_valued_level` (the curve at ``v0`` while sliding on, ``g(0)`` when
+    stopped or reversing), the viscous column that of ``v_free``.
     """
     level = set_valued_level(tau_c, tau_s, v_s, v0, v_free)
     return set_valued_step(level, side(sigma2[0], sigma2[1], v_free), v_free, w, h)
@@ -630,8 +625,8 @@ def static_implicit_step(model: StaticFriction, v0: float, v_free: float, w: flo
     """Friction torque and end velocity of a backward-Euler substep with a set-valued static map.
 
     The arm slides on with ``v1 = v_free - h w (level sgn(v1) + sigma2 v1)`` (viscous part
-    implicit; ``level`` the sliding friction at the current speed, the breakaway torque of
-    the push's direction when the arm is stopped or reverses, :func:`set_valued_level`) if that leaves a speed in the direction of
+    implicit; ``level`` the sliding friction at the current speed, ``g(0)`` when the arm is
+    stopped or reverses, :func:`set_valued_level`) if that leaves a speed in the direction of
     ``v_free``; otherwise it sticks, ``v1 = 0``, with the static friction
     ``F = v_free / (h w)``, whose magnitude is then at most ``level`` (:func:`set_valued_step`).
 
