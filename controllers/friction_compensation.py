@@ -80,7 +80,7 @@ def compensated_law(inner: Law) -> Law:
             z, estimate = lugre_estimate(prm, mem[slot], va)
             mem[slot] = z
             mem[slot + 1] = estimate
-            return u + prm[0] * estimate
+            return float(u + prm[0] * estimate)
 
         _COMPOSED[inner] = compile_composed(law)
     return _COMPOSED[inner]

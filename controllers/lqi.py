@@ -47,7 +47,7 @@ def lqi_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: 
     e3 = vp - prm[9]
     u = -(prm[0] * e0 + prm[1] * e1 + prm[2] * e2 + prm[3] * e3) - prm[4] * mem[N_MEM]
     mem[N_MEM] += prm[5] * e0
-    return u
+    return float(u)
 
 
 logger = logging.getLogger(__name__)

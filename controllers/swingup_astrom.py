@@ -158,7 +158,7 @@ def astrom_acceleration(
         acc = max(-a_max, min(a_max, k * err * sign)) + arm
     else:
         acc = k * err * sign + arm
-    return max(-a_max, min(a_max, acc))
+    return float(max(-a_max, min(a_max, acc)))
 
 
 @njit

@@ -41,7 +41,7 @@ def voltage_law(inner: Law) -> Law:
         ) -> float:
             torque = inner(prm[3:], mem, t, a, p, va, vp)
             mem[int(prm[2])] = torque
-            return prm[0] * torque + prm[1] * va
+            return float(prm[0] * torque + prm[1] * va)
 
         _COMPOSED[inner] = compile_composed(law)
     return _COMPOSED[inner]

@@ -243,7 +243,9 @@ def check_output_dir(
         if target.is_dir():
             raise PathError(f"{label} {d}: {target} is a directory; expected room for the file {name}")
         if target.exists() and not target.is_file():
-            raise PathError(f"{label} {d}: {target} exists and is not a regular file; expected room for {name}")
+            raise PathError(
+                f"{label} {d}: {target} exists and is not a regular file; expected room for {name}"
+            )
         if target.exists() and not overwrite:
             raise PathError(f"{label} {d}: {target} exists; expected a new file ({allow} replaces it)")
     return d

@@ -234,8 +234,8 @@ def _effects(items: list[str]) -> dict[str, dict[str, float]]:
             )
             optional_text = f" ({', '.join(optional)} optional)" if optional else ""
             raise DataError(f"--effect {name}: {what}; expected {form}{optional_text}")
-        for k, value in params.items():
-            require_number(f"--effect {name}:{k}", value, bound={**required, **optional}[k], error=DataError)
+        for k, given in params.items():
+            require_number(f"--effect {name}:{k}", given, bound={**required, **optional}[k], error=DataError)
     periods = out.get("cogging", {}).get("periods", 1.0)
     if not periods.is_integer():
         raise DataError(
