@@ -39,6 +39,15 @@ of rest (at least one per rest), counted as parameters by the selection's F-test
 the held-out error after the fit went from 2.6e-4 N m (the reaction written from the
 momentum with the arm's rate set to zero) to 3.7e-5 N m, at 1.3 times the clean twin's
 floor (docs/identification.md, "Stuck intervals and the Coulomb fit").
+
+The directions projected out are those of the filtered impulses with a singular value
+above :data:`REACTION_RCOND` of the largest. The filtered impulses of neighbouring
+intervals are nearly parallel: at 1e-6 an 8 s training segment loses 42 to 54
+directions where the F-test counts 7 to 9 (``bench/roundtrip_causes.py``), and on the
+eight-effect round-trip log the viscous arm coefficient comes back 3.5 to 9 standard
+errors off on four of six seeds; at 0.1 (13 to 15 directions) it comes back within 3
+on all six, but a torque written into the rests then moves the Coulomb levels by
+0.3 %: the reaction is no longer exactly free. Open.
 """
 
 from __future__ import annotations
@@ -60,6 +69,7 @@ logger = logging.getLogger(__name__)
 
 Settings = dict[str, float]
 DESIGN_CACHE = 64  # [-] most recent effect designs and filtered rows kept
+REACTION_RCOND = 1e-6  # [-] filtered rest impulses: relative singular value of the directions projected out
 UNFIXED_SCALE = 0.25  # [-] a wanted inertia scale at or below this: the log does not fix the scale
 
 
@@ -420,7 +430,7 @@ class Fitter:
             Z[0::2] = F
             if idx.size:
                 U, sv, _ = np.linalg.svd(Z, full_matrices=False)
-                Q = U[:, sv > 1e-6 * sv.max()]
+                Q = U[:, sv > REACTION_RCOND * sv.max()]
             else:
                 Q = np.zeros((Z.shape[0], 0))
             self._cache[key] = (Q, None, None)  # type: ignore[assignment]
