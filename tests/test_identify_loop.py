@@ -300,3 +300,32 @@ def test_every_plot_is_labelled(
             labels = [ax.get_xlabel(), ax.get_ylabel()]
             assert all(lab and "[" in lab and "]" in lab for lab in labels if lab) and ax.get_ylabel(), labels
         assert all(ax.get_xlabel() for ax in fig.axes if ax.get_subplotspec().is_last_row())
+
+
+def test_saved_model_replaces_declared_joint_friction(tmp_path: Path) -> None:
+    """A saved model does not count a URDF's declared joint friction a second time.
+
+    The URDF given declares arm damping 2e-3 N m s/rad and Coulomb friction 1e-2 N m (the loader reads
+    them); the identification fits all friction itself, so the saved URDF carries none (0.0 on both joints
+    when loaded back), ``effects.json`` records the removed values exactly, and the inertias are unchanged.
+    """
+    from furuta_pin.description.urdf import write_urdf
+    from furuta_pin.identify.saved_model import write_saved_model
+
+    text = write_urdf(get_rig("hernandez_guzman"))
+    head, sep, tail = text.partition('<joint name="arm_joint" type="continuous">')
+    assert sep
+    given = tmp_path / "given.urdf"
+    given.write_text(head + sep + '\n    <dynamics damping="0.002" friction="0.01"/>' + tail)
+    model = FurutaModel.from_urdf(given)
+    assert model.joint_damping == (0.002, 0.0) and model.joint_friction == (0.01, 0.0)
+    bp = base_parameters(model, MomentumRegressor(model))
+    beta = bp.G @ model.inertial_parameters()
+    paths = write_saved_model(tmp_path / "m", model, bp, beta, [], 0.005, "test", inputs=[given])
+    back = load_saved_model(tmp_path / "m").model
+    assert back.joint_damping == (0.0, 0.0) and back.joint_friction == (0.0, 0.0)
+    doc = json.loads(paths["effects"].read_text())
+    assert doc["declared_dynamics_replaced"] == {"arm": {"damping": 0.002, "friction": 0.01}}
+    np.testing.assert_allclose(
+        bp.G @ back.inertial_parameters(), beta, rtol=0, atol=1e-12 * np.max(np.abs(beta))
+    )

@@ -21,7 +21,8 @@ are line masses), at least the URDF's own. Because the move is in the null space
 the model predicts are unchanged; a test checks ``G pi`` before and after to
 rounding. When no such ``pi`` exists (the base parameters themselves are not
 physical), saving raises :class:`~furuta_pin.errors.DataError` rather than writing an
-inconsistent URDF.
+inconsistent URDF. The two moving joints' ``<dynamics>`` are removed (the identified
+effects are the model's whole friction; ``effects.json`` lists what was removed).
 
 ``effects.json`` (format ``furuta_pin.identified_model``, version 1) lists each effect
 with its parameters, their standard errors (:mod:`.uncertainty`) and units, the
@@ -289,14 +290,37 @@ def _set_effort(root: ET.Element, joint: str, limit: float) -> None:
             el.set("effort", f"{limit:.12g}")
 
 
-def _urdf_with(model: FurutaModel, pi: np.ndarray, torque_limit: float | None = None) -> str:
+def _strip_dynamics(root: ET.Element, joints: dict[str, str]) -> dict[str, dict[str, float]]:
+    """Remove the ``<dynamics>`` of the two moving joints; returns what was removed, per joint role.
+
+    The identification fits every friction of the log itself and never reads the URDF's
+    ``<dynamics damping friction>``, so the identified effects are the model's whole
+    friction; kept, the declared values would be counted a second time by ``sim --model``.
+    """
+    removed: dict[str, dict[str, float]] = {}
+    for j in root.findall("joint"):
+        role = joints.get(str(j.get("name")))
+        if role is None:
+            continue
+        for dyn in j.findall("dynamics"):
+            removed[role] = {k: float(dyn.get(k, "0")) for k in ("damping", "friction")}
+            j.remove(dyn)
+    return removed
+
+
+def _urdf_with(
+    model: FurutaModel, pi: np.ndarray, torque_limit: float | None = None
+) -> tuple[str, dict[str, dict[str, float]]]:
     """The model's URDF text with the arm's and pendulum's inertials set from ``pi``.
 
     Pinocchio lumps the massive links fixed to a joint's link into the joint's body;
-    ``pi`` is that lumped body, so the inertials of such fixed links are removed.
+    ``pi`` is that lumped body, so the inertials of such fixed links are removed. The two
+    moving joints' ``<dynamics>`` are removed too (:func:`_strip_dynamics`); the second
+    value returned lists them.
     """
     desc = model.description
     root = ET.fromstring(desc.xml)
+    removed = _strip_dynamics(root, {desc.arm_joint: "arm", desc.pendulum_joint: "pendulum"})
     links = {el.get("name"): el for el in root.findall("link")}
     fixed_children: dict[str, list[str]] = {}
     for j in root.findall("joint"):
@@ -314,7 +338,7 @@ def _urdf_with(model: FurutaModel, pi: np.ndarray, torque_limit: float | None = 
             stack += fixed_children.get(below, [])
     if torque_limit is not None:
         _set_effort(root, desc.arm_joint, torque_limit)
-    return ET.tostring(root, encoding="unicode") + "\n"
+    return ET.tostring(root, encoding="unicode") + "\n", removed
 
 
 @dataclass(frozen=True)
@@ -449,7 +473,13 @@ def write_saved_model(
     folder.mkdir(parents=True, exist_ok=True)
     urdf = folder / MODEL_FILE
     rig = rig_record(model)
-    urdf.write_text(_urdf_with(model, pi_c, rig["torque_limit"]), encoding="utf-8")  # type: ignore[arg-type]  # a float or None
+    text, removed = _urdf_with(model, pi_c, rig["torque_limit"])  # type: ignore[arg-type]  # a float or None
+    urdf.write_text(text, encoding="utf-8")
+    if removed:
+        logger.info(
+            "the saved URDF drops the declared joint <dynamics> %s: the identified effects replace them",
+            removed,
+        )
     if log_t is not None:
         ts, resolution = sample_period(log_t)
         ts_rule = f"median time difference of the log, rounded to its time resolution {resolution:g} s"
@@ -488,6 +518,7 @@ def write_saved_model(
             "base_parameter_change": float(np.max(np.abs(bp.G @ pi_c - beta))),
         },
         "effects": items,
+        "declared_dynamics_replaced": removed,
     }
     path = folder / EFFECTS_FILE
     path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
