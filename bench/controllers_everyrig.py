@@ -104,14 +104,18 @@ def main(argv: list[str] | None = None) -> int:
     from furuta_pin.description.rig import PRESETS
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--controllers", default=None, help="comma-separated names (default: all but the planners)")
+    p.add_argument(
+        "--controllers", default=None, help="comma-separated names (default: all but the planners)"
+    )
     p.add_argument("--rigs", default=None, help="comma-separated presets (default: all)")
     p.add_argument("--duration", type=float, default=15.0, help="simulated time [s] (default 15)")
     p.add_argument("--json", type=Path, default=None, help="also write the rows to this JSON file")
     args = p.parse_args(argv)
-    names = args.controllers.split(",") if args.controllers else [
-        n for n in controller_names() if n not in PLANNERS
-    ]
+    names = (
+        args.controllers.split(",")
+        if args.controllers
+        else [n for n in controller_names() if n not in PLANNERS]
+    )
     rigs = args.rigs.split(",") if args.rigs else list(PRESETS)
     rows = []
     for name in names:
@@ -124,7 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     print(table(headers, [[r["controller"], r["rig"], *_cell_text(r)[:6]] for r in rows]))
     good = sum(r["outcome"] == "ok" for r in rows)
     refused = sum(r["outcome"] == "refused" for r in rows)
-    print(f"\n{good} of {len(rows)} ok, {refused} refused before the run, {len(rows) - good - refused} failed")
+    print(
+        f"\n{good} of {len(rows)} ok, {refused} refused before the run, {len(rows) - good - refused} failed"
+    )
     if args.json is not None:
         args.json.write_text(json.dumps({"rows": rows}, indent=1))
     return 0

@@ -21,6 +21,11 @@ not regulated (only its rate through ``y``).
 The decoupling factor ``1 + k1 cos q1 beta`` vanishes where ``cos^2 q1 = 1 / (k1 b)``;
 near that angle the law is singular. The implementation keeps its magnitude at
 least ``min_decoupling`` (same sign), and the actuator's saturation does the rest.
+
+The joints' declared viscous damping ``(b_arm, b_pend)`` enters ``h`` as ``h + (b_arm dq2, b_pend dq1)``:
+the linearisation is then exact for the damped rig. Left out, a constant arm rate on ``y = 0``
+(``dq2 = -k2 sin q1``) meets an uncompensated torque ``b_arm dq2``, and on the QUBE-Servo 2
+(``b_arm = 1e-3`` N m s/rad under a 0.05 N m limit) the pendulum falls from 0.05 rad.
 """
 
 from __future__ import annotations
@@ -53,8 +58,15 @@ def io_torque(
     m22: float,
     h1: float,
     h2: float,
+    b_arm: float = 0.0,
+    b_pend: float = 0.0,
 ) -> float:
-    """The arm torque [N m] that gives ``dy/dt = -ky y`` for the output (3.3) (module docstring)."""
+    """The arm torque [N m] that gives ``dy/dt = -ky y`` for the output (3.3) (module docstring).
+
+    ``b_arm``, ``b_pend`` [N m s/rad] are the joints' viscous damping, added to ``h``.
+    """
+    h1 = h1 + b_arm * va
+    h2 = h2 + b_pend * vp
     alpha, beta = affine_terms(m12, m22, h2)
     c, s = math.cos(p), math.sin(p)
     dec = 1.0 + k1 * c * beta
@@ -68,10 +80,10 @@ def io_torque(
 
 @njit
 def io_law(prm: np.ndarray, mem: np.ndarray, t: float, a: float, p: float, va: float, vp: float) -> float:
-    """(3.3) as a kernel: the model block (:mod:`.lumped`), then ``(k1, k2, ky, min_decoupling)``."""
+    """(3.3) as a kernel: the model block (:mod:`.lumped`), then ``(k1, k2, ky, min_decoupling, b_arm, b_pend)``."""
     m11, m12, m22, h1, h2 = model_terms(prm, a, p, va, vp)[:5]
     g = prm[N_MODEL:]
-    return io_torque(g[0], g[1], g[2], g[3], p, va, vp, m11, m12, m22, h1, h2)
+    return io_torque(g[0], g[1], g[2], g[3], p, va, vp, m11, m12, m22, h1, h2, g[4], g[5])
 
 
 class IOLinearising(Controller):
@@ -83,16 +95,26 @@ class IOLinearising(Controller):
         k2: output gain on the pendulum angle [1/s], > 0.
         ky: output convergence rate ``dy/dt = -ky y`` [1/s].
         min_decoupling: smallest magnitude kept for ``1 + k1 cos q1 beta``.
+        damping: the joints' viscous damping ``(arm, pendulum)`` the law compensates [N m s/rad].
     """
 
     name = "io_linearising"
 
     def __init__(
-        self, model: FurutaModel, k1: float, k2: float, ky: float = 10.0, min_decoupling: float = 0.05
+        self,
+        model: FurutaModel,
+        k1: float,
+        k2: float,
+        ky: float = 10.0,
+        min_decoupling: float = 0.05,
+        damping: tuple[float, float] = (0.0, 0.0),
     ) -> None:
         for nm, value in (("k1", k1), ("k2", k2), ("ky", ky), ("min_decoupling", min_decoupling)):
             if not (math.isfinite(value) and value > 0):
                 raise ControllerError(f"IOLinearising '{nm}' must be a finite number > 0, got {value!r}")
+        if len(damping) != 2 or not all(math.isfinite(b) and b >= 0 for b in damping):
+            raise ControllerError(f"IOLinearising 'damping' must be two finite numbers >= 0, got {damping!r}")
+        self.damping = (float(damping[0]), float(damping[1]))
         self.model = model
         self.k1, self.k2, self.ky, self.min_decoupling = k1, k2, ky, min_decoupling
         _, beta0, _, _ = pendulum_affine(model, np.zeros(4))
@@ -105,15 +127,20 @@ class IOLinearising(Controller):
 
     @classmethod
     def from_model(
-        cls, model: FurutaModel, margin: float = 10.0, k2: float = 5.0, ky: float = 10.0
+        cls,
+        model: FurutaModel,
+        margin: float = 10.0,
+        k2: float = 5.0,
+        ky: float = 10.0,
+        damping: tuple[float, float] = (0.0, 0.0),
     ) -> IOLinearising:
-        """Gains by rule: ``k1 = margin / b`` (so ``k1 b = margin``), ``k2`` and ``ky`` as given.
+        """Gains by rule: ``k1 = margin / b`` (so ``k1 b = margin``), ``k2``, ``ky`` and ``damping`` as given.
 
         The default ``k1 b = 10`` puts the singular angle at ``acos(1 / sqrt(10)) = 1.249`` rad, which
         bounds the region of attraction (docs/simulation.md).
         """
         _, beta0, _, _ = pendulum_affine(model, np.zeros(4))
-        return cls(model, k1=margin / -beta0, k2=k2, ky=ky)
+        return cls(model, k1=margin / -beta0, k2=k2, ky=ky, damping=damping)
 
     @property
     def singular_angle(self) -> float:
@@ -130,7 +157,7 @@ class IOLinearising(Controller):
         block = model_block(self.model)
         if block is None:
             return None
-        gains = (self.k1, self.k2, self.ky, self.min_decoupling)
+        gains = (self.k1, self.k2, self.ky, self.min_decoupling, *self.damping)
         return Kernel(io_law, np.append(block, gains), (self.name, self.name), name=self.name)
 
     def __call__(self, t: float, x: np.ndarray) -> float:
@@ -151,5 +178,6 @@ class IOLinearising(Controller):
                 m22,
                 h1,
                 h2,
+                *self.damping,
             )
         )

@@ -19,7 +19,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import TypeVar
 
@@ -43,6 +43,7 @@ from furuta_pin.controllers.swingup_speed_gradient import SpeedGradientSwingUp
 from furuta_pin.controllers.swingup_textbook import TextbookGains, TextbookSwingUp
 from furuta_pin.description.rig import DEFAULT_RIG
 from furuta_pin.errors import ControllerError
+from furuta_pin.model.declared import declared
 from furuta_pin.model.dynamics import FurutaModel
 
 __all__ = [
@@ -105,9 +106,10 @@ def table_15_3a(model: FurutaModel) -> Controller:
     return default_lqr(model)
 
 
-def _textbook_law(model: FurutaModel, gains: TextbookGains) -> TextbookSwingUp:
+def _textbook_law(model: FurutaModel, gains: TextbookGains, u_max: float = math.inf) -> TextbookSwingUp:
     """(15.10) as printed on a rig's (15.9) parameters, or from Pinocchio's E, F, det M on a URDF."""
-    return TextbookSwingUp.from_model(model, gains, form="printed" if model.rig is not None else "model")
+    form = "printed" if model.rig is not None else "model"
+    return TextbookSwingUp.from_model(model, gains, form=form, u_max=u_max)
 
 
 def _textbook(
@@ -215,12 +217,101 @@ ASTROM_GAINS: Mapping[str, float] = MappingProxyType(
 )
 
 
+#: The rigs the ``astrom`` entry's :data:`ASTROM_GAINS` were measured on (docs/simulation.md).
+ASTROM_RIGS: tuple[str, ...] = ("hernandez_guzman", "acosta")
+
+
 def _astrom(model: FurutaModel, scales: RigScales) -> AstromFurutaSwingUp:
     """The ``astrom`` entry's swing-up: the classical law with :data:`ASTROM_GAINS`."""
     g = ASTROM_GAINS
     return AstromFurutaSwingUp(
         model, k=g["k"], a_max=g["a_max"], e_margin=g["e_margin"], kp_arm=g["kp_arm"], kd_arm=g["kd_arm"]
     )
+
+
+def pass_margin(scales: RigScales, window: CatchRegion) -> float:
+    """The energy [m1 g l1] of a pass over the upright at :data:`AUTO_RATE_FRACTION` of the window's rate."""
+    return 0.5 * (AUTO_RATE_FRACTION * window.rate / scales.w0) ** 2
+
+
+def _astrom_carried(model: FurutaModel, scales: RigScales, window: CatchRegion) -> AstromFurutaSwingUp:
+    """The classical law with :data:`ASTROM_GAINS` carried from the textbook rig in this rig's units.
+
+    ``a_max`` in units of ``g / L0`` (the pivot's acceleration), at most 80 % of what
+    :func:`swing_limit` gives the arm's effective inertia (hanging) and clipped state by state to
+    that limit; ``k`` in ``a_max``; the arm PD in ``w0^2`` and ``w0``; the same ``E_0`` in ``m1 g l1``,
+    at most :func:`pass_margin` of the handover window (else the pass is too fast to be caught).
+    """
+    g, ref = ASTROM_GAINS, _textbook_reference()
+    limit = swing_limit(scales)
+    a_max = g["a_max"] * ref.arm_length / ref.g * scales.g / scales.arm_length
+    a_max = min(a_max, 0.8 * limit / scales.arm_inertia_down)
+    rw = scales.w0 / ref.w0
+    return AstromFurutaSwingUp(
+        model,
+        k=g["k"] / g["a_max"] * a_max,
+        a_max=a_max,
+        e_margin=min(g["e_margin"], pass_margin(scales, window)),
+        kp_arm=g["kp_arm"] * rw**2,
+        kd_arm=g["kd_arm"] * rw,
+        torque_limit=limit,
+    )
+
+
+def _carried(
+    swing: Callable[[FurutaModel, RigScales, CatchRegion], Controller], name: str
+) -> Callable[[FurutaModel, RigScales], Controller]:
+    """A swing-up carried to a rig in its units, handed over to :func:`handover`."""
+
+    def make(model: FurutaModel, scales: RigScales) -> Controller:
+        stabiliser, window = handover(model, scales)
+        fallback = max(DEFAULT_FALLBACK, 2.0 * window.angle)
+        return Supervisor(
+            swing(model, scales, window),
+            stabiliser,
+            catch=window,
+            fallback=fallback,
+            name=name,
+            arm_reference="catch",
+        )
+
+    return make
+
+
+def _astrom_entry(model: FurutaModel, scales: RigScales) -> Controller:
+    if model.rig is not None and model.rig.name in ASTROM_RIGS:
+        return _supervised(_astrom, "astrom")(model, scales)
+    require_headroom(
+        "astrom", model, scales, reference_headroom(), "the textbook rig's, where its gains were tuned"
+    )
+    return _carried(_astrom_carried, "astrom")(model, scales)
+
+
+def _speed_gradient_law(
+    model: FurutaModel, scales: RigScales, window: CatchRegion | None = None
+) -> SpeedGradientSwingUp:
+    """(3.1) with the rig's :data:`SPEED_GRADIENT_GAINS`; else the textbook rig's under :func:`swing_limit`.
+
+    Carried, its ``E_0`` is at most :func:`pass_margin` of the handover ``window``.
+    """
+    gains = dict(_for_rig(SPEED_GRADIENT_GAINS, model))
+    if window is None:
+        return SpeedGradientSwingUp.scaled(model, **gains)
+    gains["e_margin"] = min(gains["e_margin"], pass_margin(scales, window))
+    return SpeedGradientSwingUp.scaled(model, **gains, u_max=swing_limit(scales))
+
+
+def _speed_gradient_entry(model: FurutaModel, scales: RigScales) -> Controller:
+    if _tuned(model, SPEED_GRADIENT_GAINS):
+        return _supervised(_speed_gradient_law, "speed_gradient")(model, scales)
+    require_headroom(
+        "speed_gradient",
+        model,
+        scales,
+        reference_headroom(),
+        "the textbook rig's, where its gains were tuned",
+    )
+    return _carried(_speed_gradient_law, "speed_gradient")(model, scales)
 
 
 #: Speed-gradient gains of the ``speed_gradient`` entry per rig (:meth:`SpeedGradientSwingUp.scaled`:
@@ -284,21 +375,200 @@ def _textbook_settings(model: FurutaModel, scales: RigScales) -> tuple[TextbookG
     return gains.scaled(_textbook_reference(), scales), catch
 
 
+def _tuned(model: FurutaModel, table: Mapping[str, object]) -> bool:
+    """Whether ``table`` has an entry measured on the model's own rig."""
+    return model.rig is not None and model.rig.name in table
+
+
+def _label(model: FurutaModel) -> str:
+    """The rig's name for a message (the model's own text for a URDF)."""
+    return f"rig {model.rig.name!r}" if model.rig is not None else repr(model)
+
+
+def reference_headroom() -> float:
+    """The textbook rig's torque limit in its natural torques (0.092 / 0.0263 = 3.50) [-].
+
+    The energy swing-ups carried from that rig in rig units (:meth:`TextbookGains.scaled`, the
+    ``speed_gradient`` and ``astrom`` gains) were tuned under this headroom.
+    """
+    ref = _textbook_reference()
+    return ref.torque_limit / ref.natural_torque
+
+
+def swing_limit(scales: RigScales) -> float:
+    """The torque limit [N m] a carried swing-up works under: the rig's, else the reference headroom's.
+
+    A rig that declares no limit gets :func:`reference_headroom` natural torques: unclipped, the
+    carried (15.10) gains drive kasahara to 20 m1 g l1 and 8 N m (561 natural torques) and spin it.
+    """
+    return scales.torque_limit if scales.limited else reference_headroom() * scales.natural_torque
+
+
+def require_headroom(name: str, model: FurutaModel, scales: RigScales, need: float, source: str) -> None:
+    """Refuse a law whose gains need ``need`` natural torques on a rig whose limit gives fewer.
+
+    Raises:
+        ControllerError: one line with the rig's limit, its natural torque and the torque needed.
+    """
+    if scales.limited and scales.torque_limit < need * scales.natural_torque * (1.0 - 1e-9):
+        raise ControllerError(
+            f"controller {name!r} needs a torque limit of {need:.3g} natural torques ({source}), "
+            f"{need * scales.natural_torque:.4g} N m on {_label(model)}; its limit {scales.torque_limit:.4g} N m is "
+            f"{scales.torque_limit / scales.natural_torque:.3g} natural torques of "
+            f"{scales.natural_torque:.4g} N m (use 'auto')"
+        )
+
+
+#: The handover window of a carried swing-up in rig units: ``|e| < 0.3`` rad and
+#: ``|de| < 0.56 w0`` (the textbook rig's 4 rad/s), shrunk until the stabiliser recovers from its edges.
+HANDOVER_WINDOW: tuple[float, float] = (0.3, 4.0 / 7.12)  # [rad], [w0]
+
+#: The handover window is kept when the sampled closed loop from each edge ends this close to the upright [rad].
+HANDOVER_RECOVERED = 0.02
+
+#: The window shrinks by this factor until every edge recovers (at most :data:`HANDOVER_SHRINKS` times).
+HANDOVER_SHRINK = 0.8
+HANDOVER_SHRINKS = 8
+
+
+def recovers(
+    model: FurutaModel, K: np.ndarray, ts: float, limit: float, x0: np.ndarray, periods: float = 4.0
+) -> float:
+    """``|theta_pend|`` after the sampled closed loop ``u = -K x`` from ``x0``, saturated at ``limit``.
+
+    Zero-order hold at ``ts``, RK4 on Pinocchio's ABA with steps of at most 1 ms, for ``periods``
+    natural periods of the pendulum; ``inf`` if the state leaves 1.5 rad or the finite range.
+    """
+    from furuta_pin.model.integrate import rk4_step
+
+    scales = RigScales.of(model, ts)
+    steps = max(1, math.ceil(ts / 1e-3))
+    h = ts / steps
+    x = np.array(x0, dtype=float)
+    tau = np.zeros(2)
+    for _ in range(math.ceil(periods * scales.period / ts)):
+        tau[0] = max(-limit, min(limit, -float(K @ x)))
+
+        def f(s: np.ndarray) -> np.ndarray:
+            return np.concatenate((s[2:], model.aba(s[:2], s[2:], tau)))
+
+        for _ in range(steps):
+            x = rk4_step(f, x, h)
+        if not (np.all(np.isfinite(x)) and abs(x[1]) < 1.5):
+            return math.inf
+    return float(abs(x[1]))
+
+
+def handover(model: FurutaModel, scales: RigScales) -> tuple[LQR, CatchRegion]:
+    """The stabiliser a carried swing-up hands over to, and the window it is caught in.
+
+    The stabiliser is :func:`rig_dlqr` at the run's period under :func:`swing_limit`. The window
+    starts at :data:`HANDOVER_WINDOW` in the rig's units and shrinks by :data:`HANDOVER_SHRINK`
+    until the sampled, saturated nonlinear closed loop recovers (to :data:`HANDOVER_RECOVERED`)
+    from its edges with the arm at rest: ``(e, de)`` = ``(a, r)``, ``(a, -r)``, ``(a, 0)``,
+    ``(0, r)``; the Furuta dynamics and the linear law are odd, so the other four follow. This is
+    a sampled region-of-attraction estimate; the Lyapunov level set of ``auto`` is smaller than
+    the energy these laws reach the upright with (measured on kasahara: no catch).
+
+    Raises:
+        ControllerError: no window down to ``0.8^8`` of the start recovers.
+    """
+    limit = swing_limit(scales)
+    stabiliser = rig_dlqr(model, replace(scales, torque_limit=limit))
+    angle, rate = HANDOVER_WINDOW[0], HANDOVER_WINDOW[1] * scales.w0
+    for _ in range(HANDOVER_SHRINKS + 1):
+        edges = ((angle, rate), (angle, -rate), (angle, 0.0), (0.0, rate))
+        if all(
+            recovers(model, stabiliser.K, scales.ts, limit, np.array([0.0, e, 0.0, de])) < HANDOVER_RECOVERED
+            for e, de in edges
+        ):
+            return stabiliser, CatchRegion(angle, rate)
+        angle, rate = angle * HANDOVER_SHRINK, rate * HANDOVER_SHRINK
+    raise ControllerError(
+        f"{_label(model)}: the DLQR at ts = {scales.ts:g} s under {limit:.4g} N m recovers from no window "
+        f"|e| < {angle / HANDOVER_SHRINK:.3g} rad around the upright"
+    )
+
+
+def _carried_textbook(model: FurutaModel, scales: RigScales, name: str) -> Controller:
+    """(15.10) with the textbook rig's gains in this rig's units, handed over to :func:`handover`."""
+    require_headroom(
+        name, model, scales, reference_headroom(), "the textbook rig's, where its gains were tuned"
+    )
+    gains, _ = TEXTBOOK_SETTINGS[DEFAULT_RIG]
+    sw = _textbook_law(model, gains.scaled(_textbook_reference(), scales), swing_limit(scales))
+    stabiliser, window = handover(model, scales)
+    fallback = max(DEFAULT_FALLBACK, 2.0 * window.angle)
+    return Supervisor(sw, stabiliser, catch=window, fallback=fallback, name=name, arm_reference="catch")
+
+
 def _textbook_per_rig(model: FurutaModel, scales: RigScales) -> Controller:
+    if not _tuned(model, TEXTBOOK_SETTINGS):
+        return _carried_textbook(model, scales, "textbook")
     gains, catch = _textbook_settings(model, scales)
     return _textbook(gains, catch, DEFAULT_FALLBACK, "textbook")(model, scales)
 
 
 def _textbook_window(model: FurutaModel, scales: RigScales) -> Controller:
+    if not _tuned(model, TEXTBOOK_SETTINGS):
+        return _carried_textbook(model, scales, "textbook_window")
     gains, _ = _textbook_settings(model, scales)
     return _textbook(gains, DEFAULT_REGION, DEFAULT_FALLBACK, "textbook_window")(model, scales)
 
 
+def _printed(gains: TextbookGains, catch: str, name: str) -> Callable[[FurutaModel, RigScales], Controller]:
+    """(15.10) with gains printed in chapter 15: the textbook rig only, where they reproduce it."""
+    make = _textbook(gains, catch, None, name)
+
+    def printed(model: FurutaModel, scales: RigScales) -> Controller:
+        controller = make(model, scales)
+        sw = controller.swing_up  # type: ignore[attr-defined]
+        try:
+            sw.law(np.array([0.0, math.pi, 0.0, 0.0]))
+        except ControllerError:
+            return (
+                controller  # singular at the hanging rest: the run's start-state check names the denominator
+            )
+        if model.rig is None or model.rig.name != DEFAULT_RIG:
+            raise ControllerError(
+                f"controller {name!r} has the gains printed in chapter 15 for the textbook rig "
+                f"({DEFAULT_RIG}); on {_label(model)} use 'textbook' (the gains in the rig's units) or 'auto'"
+            )
+        return controller
+
+    return printed
+
+
+#: The smooth law's peak torque in natural torques where its gains were found (acosta, 1 ms:
+#: 4.86 N m of 0.3097 N m, ``bench/controllers_everyrig.py``); it needs a limit at least this.
+SMOOTH_HEADROOM = 15.7
+
+
 def _smooth(model: FurutaModel, scales: RigScales) -> Controller:
+    """The smooth law with :data:`SMOOTH_FACTORS`; a run refuses it below :data:`SMOOTH_HEADROOM`.
+
+    The law is built on every rig (its kernel and its Routh conditions hold anywhere); the
+    refusal is the run's, before its first sample (:meth:`SmoothController.prepare`).
+    """
+    refusal = None
+    if not scales.limited:
+        refusal = (
+            f"controller 'smooth' needs a torque limit of {SMOOTH_HEADROOM:g} natural torques "
+            f"({SMOOTH_HEADROOM * scales.natural_torque:.4g} N m on {_label(model)}), the peak of its swing-up "
+            "on acosta, where its gains were found; the rig declares none, and unclipped the law leaves the "
+            "floating-point range (use 'auto')"
+        )
+    else:
+        try:
+            require_headroom(
+                "smooth", model, scales, SMOOTH_HEADROOM, "its peak on acosta, where its gains were found"
+            )
+        except ControllerError as exc:
+            refusal = str(exc)
     a0, b = SmoothController.acosta_constants(model)
     w0 = math.sqrt(a0)
     c1, c2, c3 = SMOOTH_FACTORS
-    return SmoothController(model, k1=c1 * a0 / b, k2=c2 * w0 / b, k3=c3 * w0)
+    return SmoothController(model, k1=c1 * a0 / b, k2=c2 * w0 / b, k3=c3 * w0, refusal=refusal)
 
 
 def _planning(kind: str, model: FurutaModel, scales: RigScales, horizon: int | None = None) -> Controller:
@@ -337,21 +607,19 @@ REGISTRY: dict[str, ControllerEntry] = {
         "the default's (15.10) gains and Table 15.3a, caught by the Fig. 15.8 test (on acosta: the window)",
     ),
     "textbook_fig15_8": ControllerEntry(
-        _textbook(TextbookGains.fig_15_8(), "simulation", None, "textbook_fig15_8"),
+        _printed(TextbookGains.fig_15_8(), "simulation", "textbook_fig15_8"),
         "(15.10) with the Fig. 15.8 gains K_E=1900 k_w=1 k_d=3 k_th=3, + Table 15.3a, latched",
     ),
     "textbook_experiment": ControllerEntry(
-        _textbook(TextbookGains.experiment_15_7(), "experiment", None, "textbook_experiment"),
+        _printed(TextbookGains.experiment_15_7(), "experiment", "textbook_experiment"),
         "(15.10) with the section 15.7 gains K_E=480 k_th=17 x5.8, + Table 15.3a, the C++ catch test",
     ),
     "astrom": ControllerEntry(
-        _supervised(_astrom, "astrom"),
+        _astrom_entry,
         "Astrom-Furuta energy swing-up on the arm acceleration, E_0 = 0.1 m g l, arm PD, + LQR; catch window",
     ),
     "speed_gradient": ControllerEntry(
-        _supervised(
-            lambda m, s: SpeedGradientSwingUp.scaled(m, **_for_rig(SPEED_GRADIENT_GAINS, m)), "speed_gradient"
-        ),
+        _speed_gradient_entry,
         "Acosta-Gordillo speed-gradient swing-up (3.1) on energy and arm momentum, E_0 > 0, + LQR; window",
     ),
     "smooth": ControllerEntry(
@@ -366,7 +634,8 @@ REGISTRY: dict[str, ControllerEntry] = {
         lambda m, s: table_15_3a(m), "Table 15.3a state feedback alone (start near the upright)"
     ),
     "io_linearising": ControllerEntry(
-        lambda m, s: IOLinearising.from_model(m), "Acosta (3.3) input-output linearising stabiliser alone"
+        lambda m, s: IOLinearising.from_model(m, damping=declared(m).joint_damping),
+        "Acosta (3.3) input-output linearising stabiliser alone, the declared joint damping compensated",
     ),
     "optimal": ControllerEntry(
         _optimal,

@@ -92,12 +92,20 @@ class SmoothController(Controller):
         k2: gain on ``cos q1 dq1``.
         k3: gain on the arm rate ``dq2``.
         input: ``"acceleration"`` (u is the arm acceleration of (2.18)) or ``"torque"``.
+        refusal: why these gains cannot swing up the rig of the run (``None``: they may);
+            :meth:`prepare`, the run's check before its first sample, raises it.
     """
 
     name = "smooth"
 
     def __init__(
-        self, model: FurutaModel, k1: float, k2: float, k3: float, input: InputKind = "acceleration"
+        self,
+        model: FurutaModel,
+        k1: float,
+        k2: float,
+        k3: float,
+        input: InputKind = "acceleration",
+        refusal: str | None = None,
     ) -> None:
         for nm, value in (("k1", k1), ("k2", k2), ("k3", k3)):
             if not math.isfinite(value):
@@ -108,6 +116,16 @@ class SmoothController(Controller):
             )
         self.model = model
         self.k1, self.k2, self.k3, self.input = k1, k2, k3, input
+        self.refusal = refusal
+
+    def prepare(self, x0: np.ndarray) -> None:
+        """The run's check before its first sample: raises :attr:`refusal` if set.
+
+        Raises:
+            ControllerError: the gains cannot work on this rig (the message says why).
+        """
+        if self.refusal is not None:
+            raise ControllerError(self.refusal)
 
     @staticmethod
     def acosta_constants(model: FurutaModel) -> tuple[float, float]:

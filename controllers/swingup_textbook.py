@@ -190,9 +190,10 @@ def textbook_law(
     va: float,
     vp: float,  # noqa: ARG001 - the kernel signature
 ) -> float:
-    """(15.10), printed form; ``prm = (kE, kw, kd, kth, output_factor, I0, L0, m1, l1, J1, g)``."""
+    """(15.10), printed form, clipped at ``u_max``; ``prm = (kE, kw, kd, kth, output_factor, I0, L0, m1, l1, J1, g, u_max)``."""
     E, F, det, m22 = printed_terms(prm[5], prm[6], prm[7], prm[8], prm[9], prm[10], p, va, vp)
-    return textbook_torque(prm[0], prm[1], prm[2], prm[3], prm[4], E, F, det, m22, a, va)[0]
+    u = textbook_torque(prm[0], prm[1], prm[2], prm[3], prm[4], E, F, det, m22, a, va)[0]
+    return max(-prm[11], min(prm[11], u)) if not math.isnan(u) else u
 
 
 class TextbookSwingUp(Controller):
@@ -203,6 +204,8 @@ class TextbookSwingUp(Controller):
         gains: ``K_E, k_w, k_d, k_th`` and the output factor.
         model: the Pinocchio model, required for ``form="model"``.
         form: ``"printed"`` (closed form) or ``"model"`` (Pinocchio's E, F, det M).
+        u_max: the law's own torque limit [N m] (``math.inf``: none, as printed); a rig without a
+            limit needs one, else the output factor drives it far past any torque the law was tuned at.
     """
 
     name = "swingup_textbook"
@@ -213,7 +216,11 @@ class TextbookSwingUp(Controller):
         gains: TextbookGains | None = None,
         model: FurutaModel | None = None,
         form: Form = "printed",
+        u_max: float = math.inf,
     ) -> None:
+        if not u_max > 0:
+            raise ControllerError(f"TextbookSwingUp 'u_max' must be > 0 N m (inf for none), got {u_max!r}")
+        self.u_max = float(u_max)
         if form not in ("printed", "model"):
             raise ControllerError(f"TextbookSwingUp 'form' must be 'printed' or 'model', got {form!r}")
         if form == "model" and model is None:
@@ -225,7 +232,11 @@ class TextbookSwingUp(Controller):
 
     @classmethod
     def from_model(
-        cls, model: FurutaModel, gains: TextbookGains | None = None, form: Form = "printed"
+        cls,
+        model: FurutaModel,
+        gains: TextbookGains | None = None,
+        form: Form = "printed",
+        u_max: float = math.inf,
     ) -> TextbookSwingUp:
         """The law for a model built from a rig (the rig's parameters feed the closed form)."""
         if model.rig is None:
@@ -237,7 +248,7 @@ class TextbookSwingUp(Controller):
             p = TextbookParams(I0=1.0, L0=1.0, m1=1.0, l1=1.0, J1=0.0)  # unused by form='model'
         else:
             p = TextbookParams.from_rig(model.rig)
-        return cls(p, gains, model=model, form=form)
+        return cls(p, gains, model=model, form=form, u_max=u_max)
 
     # --------------------------------------------------------------- pieces
     def terms(self, x: np.ndarray) -> tuple[float, float, float, float]:
@@ -255,7 +266,7 @@ class TextbookSwingUp(Controller):
         return printed_terms(p.I0, p.L0, p.m1, p.l1, p.J1, p.g, th1, dth0, dth1)
 
     def law(self, x: np.ndarray) -> float:
-        """The torque of (15.10) times the output factor [N m]."""
+        """The torque of (15.10) times the output factor [N m], clipped at ``u_max``."""
         g = self.gains
         E, F, det, m22 = self.terms(x)
         u, den = textbook_torque(
@@ -268,14 +279,14 @@ class TextbookSwingUp(Controller):
                 f"[{', '.join(f'{float(v):.4g}' for v in x)}]; "
                 "increase k_w / k_E"
             )
-        return float(u)
+        return float(max(-self.u_max, min(self.u_max, u)))
 
     def kernel(self) -> Kernel | None:
         """The printed form of (15.10) as a compiled kernel (:func:`textbook_law`); ``None`` for ``form="model"``."""
         if self.form != "printed":
             return None
         g, p = self.gains, self.p
-        prm = (g.kE, g.kw, g.kd, g.kth, g.output_factor, p.I0, p.L0, p.m1, p.l1, p.J1, p.g)
+        prm = (g.kE, g.kw, g.kd, g.kth, g.output_factor, p.I0, p.L0, p.m1, p.l1, p.J1, p.g, self.u_max)
         return Kernel(textbook_law, np.array(prm), (self.name, self.name), name=self.name)
 
     def __call__(self, t: float, x: np.ndarray) -> float:
