@@ -34,7 +34,14 @@ from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.plant.friction import LuGreParams, friction_params, friction_z_step
 
-__all__ = ["FrictionCompensated", "compensated_law", "lugre_estimate"]
+__all__ = ["MAX_HELD_KICK", "FrictionCompensated", "compensated_law", "held_kick", "lugre_estimate"]
+
+#: The largest arm-rate change [w0] that a Coulomb-level torque error held over one sample may
+#: cause, ``tau_c ts / (M11 - M12^2/M22)``, for the compensated balance to hold. Measured on acosta
+#: (``sim --rig acosta --ts T``, encoders, the observer): balanced with ``|theta_pend|`` at most
+#: 0.007, 0.021 and 0.030 rad over the last 2 s at 2, 5 and 7.5 ms (0.045, 0.112, 0.168 w0); 0.057 rad
+#: at 10 ms (0.225 w0), 0.16 at 12.5 ms and a catch at 12.7 s that falls at 20 ms (0.449 w0).
+MAX_HELD_KICK = 0.2
 
 #: The compensation's settings ahead of the friction law's parameters: ``(gain, ts, sigma0, sigma1,
 #: sigma2+, sigma2-, memory slot, n)``, then the law's ``n`` parameters (:func:`friction_params`).
@@ -55,6 +62,20 @@ def lugre_estimate(g: np.ndarray, z0: float, v: float) -> tuple[float, float]:
     z_dot = (z - z0) / ts
     s2 = g[4] if v >= 0.0 else g[5]
     return z, g[2] * z + g[3] * z_dot + s2 * v
+
+
+def held_kick(model: FurutaModel, friction: LuGreParams, ts: float) -> float:
+    """``tau_c ts / (M11 - M12^2/M22)`` at the upright in units of ``w0``: the arm-rate change of a held error.
+
+    Between two samples the LuGre friction crosses from ``+tau_c`` to ``-tau_c`` within
+    microseconds at a rate reversal, while the compensation holds the value of the last sample:
+    the arm receives a Coulomb-level torque error for up to one period.
+    """
+    from furuta_pin.controllers.scales import RigScales
+
+    scales = RigScales.of(model, ts)
+    tau_c = max(abs(float(t)) for t in np.atleast_1d(friction.tau_c))
+    return tau_c * ts / scales.arm_inertia_up / scales.w0
 
 
 #: A kernel law ``law(prm, mem, t, a, p, da, dp) -> u`` (see :mod:`.kernel`).
@@ -155,7 +176,18 @@ class FrictionCompensated(Wrapper):
             ts: the control sample period [s].
             quantise: the encoders quantise the angles (else exact angles).
             **config: other :class:`ObserverConfig` fields (``accel_std``, ``bristle_std``).
+
+        Raises:
+            ControllerError: ``ts`` too long for the friction (:func:`held_kick` above :data:`MAX_HELD_KICK`).
         """
+        kick = held_kick(model, friction, ts)
+        if kick > MAX_HELD_KICK:
+            longest = ts * MAX_HELD_KICK / kick
+            raise ControllerError(
+                f"LuGre compensation at ts = {ts:g} s: a Coulomb-level error held one sample changes the arm "
+                f"rate by tau_c ts / (M11 - M12^2/M22) = {kick:.3g} w0, above the {MAX_HELD_KICK:g} w0 under "
+                f"which the compensated balance holds; use a sample period of at most {longest:.2g} s"
+            )
         observer = StateObserver(model, ts, ObserverConfig.for_rig(model, quantise, **config), friction)
         return cls(inner, friction, ts, observer=observer)
 

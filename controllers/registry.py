@@ -516,25 +516,52 @@ def _textbook_window(model: FurutaModel, scales: RigScales) -> Controller:
     return _textbook(gains, DEFAULT_REGION, DEFAULT_FALLBACK, "textbook_window")(model, scales)
 
 
+class RefusedSupervisor(Supervisor):
+    """A supervisor that a run refuses before its first sample, with one line saying why.
+
+    The law is built (its kernel and its pieces stay available to study); :meth:`prepare`, the
+    run's check of the start state, raises :attr:`refusal`.
+
+    Args:
+        *args: :class:`Supervisor`'s.
+        refusal: the reason.
+        **kwargs: :class:`Supervisor`'s.
+    """
+
+    def __init__(self, *args: object, refusal: str, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self.refusal = refusal
+
+    def prepare(self, x0: np.ndarray) -> None:
+        """Raise the refusal.
+
+        Raises:
+            ControllerError: always.
+        """
+        raise ControllerError(self.refusal)
+
+
 def _printed(gains: TextbookGains, catch: str, name: str) -> Callable[[FurutaModel, RigScales], Controller]:
-    """(15.10) with gains printed in chapter 15: the textbook rig only, where they reproduce it."""
-    make = _textbook(gains, catch, None, name)
+    """(15.10) with gains printed in chapter 15: a run on another rig than the textbook's is refused.
+
+    A law singular at the hanging rest is left to the run's start-state check, which names the
+    denominator.
+    """
 
     def printed(model: FurutaModel, scales: RigScales) -> Controller:
-        controller = make(model, scales)
-        sw = controller.swing_up  # type: ignore[attr-defined]
+        sw = _textbook_law(model, gains)
+        parts = (sw, table_15_3a(model))
+        if model.rig is not None and model.rig.name == DEFAULT_RIG:
+            return Supervisor(*parts, catch=catch, fallback=None, name=name)  # type: ignore[arg-type]
         try:
             sw.law(np.array([0.0, math.pi, 0.0, 0.0]))
         except ControllerError:
-            return (
-                controller  # singular at the hanging rest: the run's start-state check names the denominator
-            )
-        if model.rig is None or model.rig.name != DEFAULT_RIG:
-            raise ControllerError(
-                f"controller {name!r} has the gains printed in chapter 15 for the textbook rig "
-                f"({DEFAULT_RIG}); on {_label(model)} use 'textbook' (the gains in the rig's units) or 'auto'"
-            )
-        return controller
+            return Supervisor(*parts, catch=catch, fallback=None, name=name)  # type: ignore[arg-type]
+        refusal = (
+            f"controller {name!r} has the gains printed in chapter 15 for the textbook rig "
+            f"({DEFAULT_RIG}); on {_label(model)} use 'textbook' (the gains in the rig's units) or 'auto'"
+        )
+        return RefusedSupervisor(*parts, catch=catch, fallback=None, name=name, refusal=refusal)
 
     return printed
 
