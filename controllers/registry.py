@@ -19,7 +19,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from types import MappingProxyType
 from typing import TypeVar
 
@@ -462,7 +462,7 @@ def recovers(
 def handover(model: FurutaModel, scales: RigScales) -> tuple[LQR, CatchRegion]:
     """The stabiliser a carried swing-up hands over to, and the window it is caught in.
 
-    The stabiliser is :func:`rig_dlqr` at the run's period under :func:`swing_limit`. The window
+    The stabiliser is :func:`rig_dlqr` at the run's period under the run's limit. The window
     starts at :data:`HANDOVER_WINDOW` in the rig's units and shrinks by :data:`HANDOVER_SHRINK`
     until the sampled, saturated nonlinear closed loop recovers (to :data:`HANDOVER_RECOVERED`)
     from its edges with the arm at rest: ``(e, de)`` = ``(a, r)``, ``(a, -r)``, ``(a, 0)``,
@@ -473,8 +473,8 @@ def handover(model: FurutaModel, scales: RigScales) -> tuple[LQR, CatchRegion]:
     Raises:
         ControllerError: no window down to ``0.8^8`` of the start recovers.
     """
-    limit = swing_limit(scales)
-    stabiliser = rig_dlqr(model, replace(scales, torque_limit=limit))
+    limit = scales.torque_limit
+    stabiliser = rig_dlqr(model, scales)
     angle, rate = HANDOVER_WINDOW[0], HANDOVER_WINDOW[1] * scales.w0
     for _ in range(HANDOVER_SHRINKS + 1):
         edges = ((angle, rate), (angle, -rate), (angle, 0.0), (0.0, rate))
