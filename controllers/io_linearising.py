@@ -37,7 +37,7 @@ import numpy as np
 from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.kernel import Kernel, njit
 from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms, pinocchio_terms
-from furuta_pin.controllers.pfl import affine_terms, arm_torque, pendulum_affine
+from furuta_pin.controllers.pfl import affine_terms, arm_torque, pendulum_affine, upright_affine
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 
@@ -141,6 +141,31 @@ class IOLinearising(Controller):
         """
         _, beta0, _, _ = pendulum_affine(model, np.zeros(4))
         return cls(model, k1=margin / -beta0, k2=k2, ky=ky, damping=damping)
+
+    @classmethod
+    def scaled(
+        cls,
+        model: FurutaModel,
+        margin: float = 10.0,
+        zeta: float = 1.0,
+        ky_w0: float = 1.0,
+        damping: tuple[float, float] = (0.0, 0.0),
+    ) -> IOLinearising:
+        """Gains in the rig's units: ``k1 b = margin``, zero dynamics damped at ``zeta``, ``ky = ky_w0 w0``.
+
+        On ``y = 0`` the zero dynamics linearised at the upright are ``ddq1 = -(a0 / (m - 1)) q1 -
+        (b k2 / (m - 1)) dq1`` (``m = k1 b``; module docstring), so ``k2 = 2 zeta w_z (m - 1) / b``
+        with ``w_z = sqrt(a0 / (m - 1))`` gives them the damping ratio ``zeta``; ``w0 = sqrt(a0)``
+        is Acosta's (2.18) frequency. The fixed ``k2 = 5`` of :meth:`from_model` damps them at
+        0.05 (kasahara) to 0.21 (acosta), and on acosta's LuGre arm the light damping leaves a
+        0.09 rad stick-slip oscillation (``bench/controllers_everyrig.py``); ``zeta = 1`` holds
+        acosta within 0.022 rad.
+        """
+        a0, beta0 = upright_affine(model)
+        b = -beta0
+        w_z = math.sqrt(a0 / (margin - 1.0)) if margin > 1.0 and a0 > 0.0 else math.nan
+        k2 = 2.0 * zeta * w_z * (margin - 1.0) / b
+        return cls(model, k1=margin / b, k2=k2, ky=ky_w0 * math.sqrt(max(a0, 0.0)), damping=damping)
 
     @property
     def singular_angle(self) -> float:

@@ -19,7 +19,7 @@ import numpy as np
 from furuta_pin.controllers.kernel import njit
 from furuta_pin.model.dynamics import FurutaModel
 
-__all__ = ["affine_terms", "arm_torque", "pendulum_affine", "torque_for_arm_acceleration"]
+__all__ = ["affine_terms", "arm_torque", "pendulum_affine", "torque_for_arm_acceleration", "upright_affine"]
 
 
 @njit
@@ -47,3 +47,14 @@ def torque_for_arm_acceleration(model: FurutaModel, x: np.ndarray, a: float) -> 
     """The arm torque [N m] that gives the arm acceleration ``a`` [rad/s^2] at state ``x``."""
     alpha, beta, M, h = pendulum_affine(model, np.asarray(x, dtype=float))
     return float(arm_torque(float(M[0, 0]), float(M[0, 1]), float(h[0]), alpha, beta, a))
+
+
+def upright_affine(model: FurutaModel) -> tuple[float, float]:
+    """``(a0, beta)`` at the upright: ``alpha = a0 q1`` to first order (central difference) and ``beta(0)``.
+
+    In Acosta's (2.18), linearised at the upright, ``ddq1 = a0 q1 - b u_bar`` with ``b = -beta``.
+    """
+    eps = 1e-6
+    ap, beta0, _, _ = pendulum_affine(model, np.array([0.0, eps, 0.0, 0.0]))
+    am, _, _, _ = pendulum_affine(model, np.array([0.0, -eps, 0.0, 0.0]))
+    return (ap - am) / (2.0 * eps), beta0

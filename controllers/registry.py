@@ -661,8 +661,9 @@ REGISTRY: dict[str, ControllerEntry] = {
         lambda m, s: table_15_3a(m), "Table 15.3a state feedback alone (start near the upright)"
     ),
     "io_linearising": ControllerEntry(
-        lambda m, s: IOLinearising.from_model(m, damping=declared(m).joint_damping),
-        "Acosta (3.3) input-output linearising stabiliser alone, the declared joint damping compensated",
+        lambda m, s: IOLinearising.scaled(m, damping=declared(m).joint_damping),
+        "Acosta (3.3) input-output linearising stabiliser alone: k1 b = 10, zero dynamics damped at 1, "
+        "ky = w0, the declared joint damping compensated",
     ),
     "optimal": ControllerEntry(
         _optimal,

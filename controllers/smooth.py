@@ -39,7 +39,7 @@ import numpy as np
 from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.kernel import Kernel, njit
 from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms, pinocchio_terms
-from furuta_pin.controllers.pfl import affine_terms, arm_torque, pendulum_affine
+from furuta_pin.controllers.pfl import affine_terms, arm_torque, upright_affine
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 
@@ -130,7 +130,7 @@ class SmoothController(Controller):
     @staticmethod
     def acosta_constants(model: FurutaModel) -> tuple[float, float]:
         """``(a0, b)`` of (2.18) at the upright: ``ddq1 = a0 q1 - b u_bar`` linearised."""
-        alpha_dq, beta0 = _upright_affine(model)
+        alpha_dq, beta0 = upright_affine(model)
         return alpha_dq, -beta0
 
     def check_upright(self) -> np.ndarray:
@@ -179,11 +179,3 @@ class SmoothController(Controller):
                 h2,
             )
         )
-
-
-def _upright_affine(model: FurutaModel) -> tuple[float, float]:
-    """``(d alpha / d q1, beta)`` at the upright (alpha = a0 q1 to first order)."""
-    eps = 1e-6
-    ap, beta0, _, _ = pendulum_affine(model, np.array([0.0, eps, 0.0, 0.0]))
-    am, _, _, _ = pendulum_affine(model, np.array([0.0, -eps, 0.0, 0.0]))
-    return (ap - am) / (2 * eps), beta0

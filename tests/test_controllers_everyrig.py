@@ -78,16 +78,45 @@ def test_carried_swingup_catches_and_balances_within_encoder_counts(rig, control
     assert swing.sum() > 100 and np.max(np.abs(res.log.tau[swing])) <= limit * (1.0 + 1e-12)
 
 
-def test_io_linearising_balances_the_damped_qube_within_encoder_counts():
-    """From 0.05 rad the IO law on the QUBE-Servo 2 (voltage drive, damping, encoders) holds within 10 counts.
+@pytest.mark.parametrize(("rig", "counts"), [("qube_servo2", 3.0), ("acosta", 10.0)])
+def test_io_linearising_balances_from_005_rad_within_encoder_counts(rig, counts):
+    """From 0.05 rad the registry's IO law holds the pendulum within a few encoder counts over the last 2 s of 8 s.
 
-    Without the compensation of the declared joint damping it fell (final |theta_pend| 2.37 rad);
-    measured with it: 5.7 counts over the last 2 s of 8 s.
+    QUBE-Servo 2 (voltage drive, joint damping): without the damping compensated it fell (2.37 rad
+    at 15 s); measured 0.74 counts. acosta (LuGre arm, compensated through the observer): with
+    the fixed k2 = 5 (zero dynamics damped at 0.21) it oscillated at 0.088 rad = 14 counts of its
+    2000; measured with zeta = 1: under 0.017 rad, 5.4 counts, inside the 0.05 rad of a balance.
     """
-    res = run_scenario(
-        Scenario(rig="qube_servo2", controller="io_linearising", x0=(0, 0.05, 0, 0), duration=8.0)
-    )
-    assert _tail(res) < 10.0 * _counts("qube_servo2")
+    res = run_scenario(Scenario(rig=rig, controller="io_linearising", x0=(0, 0.05, 0, 0), duration=8.0))
+    assert _tail(res) < counts * _counts(rig)
+    assert _tail(res) < 0.05
+
+
+@pytest.mark.parametrize("rig", ["hernandez_guzman", "acosta", "kasahara", "qube_servo2"])
+def test_scaled_io_law_closed_loop_poles(rig):
+    """The Jacobian of Pinocchio's closed loop under IOLinearising.scaled has -ky, 0 and a double pole at -w_z.
+
+    ``w_z = sqrt(a0 / (k1 b - 1))`` with ``a0`` and ``b`` recomputed from the pendulum row of the
+    mass matrix and the gravity torque at the upright; zeta = 1 makes the zero-dynamics pair a
+    double real pole (finite differences split it by ~1e-5 w_z).
+    """
+    m = load_model(rig)
+    c = IOLinearising.scaled(m)
+    M = m.mass_matrix(np.zeros(2))
+    b = M[0, 1] / M[1, 1]
+    h = 1e-6
+    g = m.nonlinear_effects(np.array([0.0, h]), np.zeros(2))[1]
+    a0 = -g / h / M[1, 1]  # pendulum row at zero arm acceleration: ddq1 = -h2 / M22 = a0 q1
+    w_z = math.sqrt(a0 / (c.k1 * b - 1.0))
+
+    def f(x: np.ndarray) -> np.ndarray:
+        return np.concatenate((x[2:], m.aba(x[:2], x[2:], np.array([c(0.0, x), 0.0]))))
+
+    J = np.column_stack([(f(d) - f(-d)) / (2 * 1e-6) for d in np.eye(4) * 1e-6])
+    lam = np.sort(np.linalg.eigvals(J).real)
+    assert lam[0] == pytest.approx(-c.ky, rel=1e-6) and c.ky == pytest.approx(math.sqrt(a0), rel=1e-5)
+    assert lam[1] == pytest.approx(-w_z, rel=1e-4) and lam[2] == pytest.approx(-w_z, rel=1e-4)
+    assert abs(lam[3]) < 1e-6 * c.ky
 
 
 def test_io_output_decays_exponentially_with_declared_damping():
