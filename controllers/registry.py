@@ -108,8 +108,9 @@ def table_15_3a(model: FurutaModel) -> Controller:
 
 def _textbook_law(model: FurutaModel, gains: TextbookGains, u_max: float = math.inf) -> TextbookSwingUp:
     """(15.10) as printed on a rig's (15.9) parameters, or from Pinocchio's E, F, det M on a URDF."""
-    form = "printed" if model.rig is not None else "model"
-    return TextbookSwingUp.from_model(model, gains, form=form, u_max=u_max)
+    if model.rig is None:
+        return TextbookSwingUp.from_model(model, gains, form="model", u_max=u_max)
+    return TextbookSwingUp.from_model(model, gains, form="printed", u_max=u_max)
 
 
 def _textbook(
