@@ -262,19 +262,20 @@ def _astrom_carried(model: FurutaModel, scales: RigScales, window: CatchRegion) 
 def _carried(
     swing: Callable[[FurutaModel, RigScales, CatchRegion], Controller], name: str
 ) -> Callable[[FurutaModel, RigScales], Controller]:
-    """A swing-up carried to a rig in its units, handed over to :func:`handover`."""
+    """A swing-up carried to a rig in its units, handed over to :func:`handover`.
+
+    Below the headroom the gains were tuned under (:func:`reference_headroom`) the law is built
+    and its run refused (:class:`RefusedSupervisor`).
+    """
 
     def make(model: FurutaModel, scales: RigScales) -> Controller:
         stabiliser, window = handover(model, scales)
-        fallback = max(DEFAULT_FALLBACK, 2.0 * window.angle)
-        return Supervisor(
-            swing(model, scales, window),
-            stabiliser,
-            catch=window,
-            fallback=fallback,
-            name=name,
-            arm_reference="catch",
-        )
+        parts = (swing(model, scales, window), stabiliser)
+        settings = dict(catch=window, fallback=max(DEFAULT_FALLBACK, 2.0 * window.angle), name=name)
+        refusal = headroom_refusal(name, model, scales, reference_headroom(), TUNED_HEADROOM)
+        if refusal is None:
+            return Supervisor(*parts, **settings, arm_reference="catch")  # type: ignore[arg-type]
+        return RefusedSupervisor(*parts, **settings, arm_reference="catch", refusal=refusal)
 
     return make
 
@@ -282,9 +283,6 @@ def _carried(
 def _astrom_entry(model: FurutaModel, scales: RigScales) -> Controller:
     if model.rig is not None and model.rig.name in ASTROM_RIGS:
         return _supervised(_astrom, "astrom")(model, scales)
-    require_headroom(
-        "astrom", model, scales, reference_headroom(), "the textbook rig's, where its gains were tuned"
-    )
     return _carried(_astrom_carried, "astrom")(model, scales)
 
 
@@ -305,13 +303,6 @@ def _speed_gradient_law(
 def _speed_gradient_entry(model: FurutaModel, scales: RigScales) -> Controller:
     if _tuned(model, SPEED_GRADIENT_GAINS):
         return _supervised(_speed_gradient_law, "speed_gradient")(model, scales)
-    require_headroom(
-        "speed_gradient",
-        model,
-        scales,
-        reference_headroom(),
-        "the textbook rig's, where its gains were tuned",
-    )
     return _carried(_speed_gradient_law, "speed_gradient")(model, scales)
 
 
@@ -405,19 +396,25 @@ def swing_limit(scales: RigScales) -> float:
     return scales.torque_limit if scales.limited else reference_headroom() * scales.natural_torque
 
 
-def require_headroom(name: str, model: FurutaModel, scales: RigScales, need: float, source: str) -> None:
-    """Refuse a law whose gains need ``need`` natural torques on a rig whose limit gives fewer.
+#: Where the carried laws' headroom comes from (the refusal's wording).
+TUNED_HEADROOM = "the textbook rig's, where its gains were tuned"
 
-    Raises:
-        ControllerError: one line with the rig's limit, its natural torque and the torque needed.
+
+def headroom_refusal(
+    name: str, model: FurutaModel, scales: RigScales, need: float, source: str
+) -> str | None:
+    """Why a law whose gains need ``need`` natural torques cannot run under the rig's limit (``None``: it can).
+
+    One line with the torque needed, the rig's limit and its natural torque.
     """
-    if scales.limited and scales.torque_limit < need * scales.natural_torque * (1.0 - 1e-9):
-        raise ControllerError(
-            f"controller {name!r} needs a torque limit of {need:.3g} natural torques ({source}), "
-            f"{need * scales.natural_torque:.4g} N m on {_label(model)}; its limit {scales.torque_limit:.4g} N m is "
-            f"{scales.torque_limit / scales.natural_torque:.3g} natural torques of "
-            f"{scales.natural_torque:.4g} N m (use 'auto')"
-        )
+    if not (scales.limited and scales.torque_limit < need * scales.natural_torque * (1.0 - 1e-9)):
+        return None
+    return (
+        f"controller {name!r} needs a torque limit of {need:.3g} natural torques ({source}), "
+        f"{need * scales.natural_torque:.4g} N m on {_label(model)}; its limit {scales.torque_limit:.4g} N m is "
+        f"{scales.torque_limit / scales.natural_torque:.3g} natural torques of "
+        f"{scales.natural_torque:.4g} N m (use 'auto')"
+    )
 
 
 #: The handover window of a carried swing-up in rig units: ``|e| < 0.3`` rad and
@@ -491,16 +488,15 @@ def handover(model: FurutaModel, scales: RigScales) -> tuple[LQR, CatchRegion]:
     )
 
 
+def _textbook_carried_law(model: FurutaModel, scales: RigScales, window: CatchRegion) -> Controller:
+    """(15.10) with the textbook rig's gains in this rig's units, under :func:`swing_limit` (no energy target)."""
+    gains, _ = TEXTBOOK_SETTINGS[DEFAULT_RIG]
+    return _textbook_law(model, gains.scaled(_textbook_reference(), scales), swing_limit(scales))
+
+
 def _carried_textbook(model: FurutaModel, scales: RigScales, name: str) -> Controller:
     """(15.10) with the textbook rig's gains in this rig's units, handed over to :func:`handover`."""
-    require_headroom(
-        name, model, scales, reference_headroom(), "the textbook rig's, where its gains were tuned"
-    )
-    gains, _ = TEXTBOOK_SETTINGS[DEFAULT_RIG]
-    sw = _textbook_law(model, gains.scaled(_textbook_reference(), scales), swing_limit(scales))
-    stabiliser, window = handover(model, scales)
-    fallback = max(DEFAULT_FALLBACK, 2.0 * window.angle)
-    return Supervisor(sw, stabiliser, catch=window, fallback=fallback, name=name, arm_reference="catch")
+    return _carried(_textbook_carried_law, name)(model, scales)
 
 
 def _textbook_per_rig(model: FurutaModel, scales: RigScales) -> Controller:
@@ -587,12 +583,9 @@ def _smooth(model: FurutaModel, scales: RigScales) -> Controller:
             "floating-point range (use 'auto')"
         )
     else:
-        try:
-            require_headroom(
-                "smooth", model, scales, SMOOTH_HEADROOM, "its peak on acosta, where its gains were found"
-            )
-        except ControllerError as exc:
-            refusal = str(exc)
+        refusal = headroom_refusal(
+            "smooth", model, scales, SMOOTH_HEADROOM, "its peak on acosta, where its gains were found"
+        )
     a0, b = SmoothController.acosta_constants(model)
     w0 = math.sqrt(a0)
     c1, c2, c3 = SMOOTH_FACTORS

@@ -191,16 +191,21 @@ def test_carried_textbook_kernel_equals_the_python_law_on_kasahara():
 
 @pytest.mark.parametrize("controller", ["textbook", "textbook_window", "astrom", "speed_gradient"])
 def test_carried_swingups_refused_below_the_headroom_they_were_tuned_at(controller):
-    """On the QUBE-Servo 2 (0.05 N m, 1.57 natural torques) the carried laws are refused, naming the torque.
+    """On the QUBE-Servo 2 (0.05 N m, 1.57 natural torques) a run refuses the carried laws, naming the torque.
 
-    The torque needed is the textbook rig's limit in its natural torques (0.092 N m / 0.02633 N m)
+    The law is built (a finite torque near hanging); the run's start-state check refuses it. The
+    torque needed is the textbook rig's limit in its natural torques (0.092 N m / 0.02633 N m)
     times the QUBE's natural torque, both recomputed here from the mass matrices and energies.
     """
     model = load_model("qube_servo2")
     ref = load_model("hernandez_guzman")
     need = get_rig("hernandez_guzman").torque_limit / _natural_torque(ref) * _natural_torque(model)
+    ctl = make_controller(controller, model)
+    x0 = np.array([0.0, math.pi - 0.1, 0.0, 0.0])
+    assert math.isfinite(ctl(0.0, x0))
+    ctl.reset()
     with pytest.raises(ControllerError, match=r"needs a torque limit of 3\.49 natural torques") as err:
-        make_controller(controller, model)
+        ctl.prepare(x0)
     assert f"{need:.4g} N m on rig 'qube_servo2'" in str(err.value)
     assert "\n" not in str(err.value)
 
