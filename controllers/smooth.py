@@ -39,7 +39,7 @@ import numpy as np
 from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.kernel import Kernel, njit
 from furuta_pin.controllers.lumped import N_MODEL, model_block, model_terms, pinocchio_terms
-from furuta_pin.controllers.pfl import affine_terms, arm_torque, pendulum_affine
+from furuta_pin.controllers.pfl import affine_terms, arm_torque, upright_affine
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 
@@ -92,12 +92,20 @@ class SmoothController(Controller):
         k2: gain on ``cos q1 dq1``.
         k3: gain on the arm rate ``dq2``.
         input: ``"acceleration"`` (u is the arm acceleration of (2.18)) or ``"torque"``.
+        refusal: why these gains cannot swing up the rig of the run (``None``: they may);
+            :meth:`prepare`, the run's check before its first sample, raises it.
     """
 
     name = "smooth"
 
     def __init__(
-        self, model: FurutaModel, k1: float, k2: float, k3: float, input: InputKind = "acceleration"
+        self,
+        model: FurutaModel,
+        k1: float,
+        k2: float,
+        k3: float,
+        input: InputKind = "acceleration",
+        refusal: str | None = None,
     ) -> None:
         for nm, value in (("k1", k1), ("k2", k2), ("k3", k3)):
             if not math.isfinite(value):
@@ -108,11 +116,21 @@ class SmoothController(Controller):
             )
         self.model = model
         self.k1, self.k2, self.k3, self.input = k1, k2, k3, input
+        self.refusal = refusal
+
+    def prepare(self, x0: np.ndarray) -> None:
+        """The run's check before its first sample: raises :attr:`refusal` if set.
+
+        Raises:
+            ControllerError: the gains cannot work on this rig (the message says why).
+        """
+        if self.refusal is not None:
+            raise ControllerError(self.refusal)
 
     @staticmethod
     def acosta_constants(model: FurutaModel) -> tuple[float, float]:
         """``(a0, b)`` of (2.18) at the upright: ``ddq1 = a0 q1 - b u_bar`` linearised."""
-        alpha_dq, beta0 = _upright_affine(model)
+        alpha_dq, beta0 = upright_affine(model)
         return alpha_dq, -beta0
 
     def check_upright(self) -> np.ndarray:
@@ -161,11 +179,3 @@ class SmoothController(Controller):
                 h2,
             )
         )
-
-
-def _upright_affine(model: FurutaModel) -> tuple[float, float]:
-    """``(d alpha / d q1, beta)`` at the upright (alpha = a0 q1 to first order)."""
-    eps = 1e-6
-    ap, beta0, _, _ = pendulum_affine(model, np.array([0.0, eps, 0.0, 0.0]))
-    am, _, _, _ = pendulum_affine(model, np.array([0.0, -eps, 0.0, 0.0]))
-    return (ap - am) / (2 * eps), beta0
