@@ -32,8 +32,13 @@ from furuta_pin.model.linear import linearise, unstable_pole
 
 __all__ = ["TS_GRID", "RigScales", "derived_ts"]
 
-#: The sample periods :func:`derived_ts` chooses from [s] (a 1-2-5 series, the RK4 substep the smallest).
-TS_GRID: tuple[float, ...] = (0.001, 0.002, 0.005, 0.01, 0.02)
+#: The sample periods :func:`derived_ts` chooses from [s] (a 1-2-5 series). The grid reaches below the
+#: simulator's default 1 ms RK4 substep (the substep then equals the period): on a rig whose arm's
+#: effective inertia is tens of times below ``M12^2 / M22`` the upright pole is 120-170 1/s, and at
+#: 1 ms (``p_u ts`` = 0.12-0.17) the linearising torque held over a sample misses the commanded arm
+#: acceleration so far that the swing-up stalls (URDF family seeds 39, 40, 52, 57 of
+#: ``bench/urdf_family_catch.py``).
+TS_GRID: tuple[float, ...] = (0.0001, 0.0002, 0.0005, 0.001, 0.002, 0.005, 0.01, 0.02)
 
 #: ``p_u ts`` of a derived sample period at most (``p_u`` the upright's unstable pole).
 TS_POLE_PRODUCT = 0.05

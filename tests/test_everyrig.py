@@ -134,7 +134,7 @@ def test_scales_equal_the_closed_form_of_table_15_1():
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
 def test_derived_period_is_the_largest_grid_value_with_pole_product_below_0_05(name):
-    """derived_ts picks the largest of 1, 2, 5, 10, 20 ms with p_u ts <= 0.05 (p_u the upright's unstable pole)."""
+    """derived_ts picks the largest of its 0.1 ms to 20 ms grid with p_u ts <= 0.05 (p_u the upright's unstable pole)."""
     model = load_model(name)
     pole = unstable_pole(linearise(model)[0])
     ts = derived_ts(model)
