@@ -28,6 +28,7 @@ import numpy as np
 from furuta_pin.controllers.acceleration_lqr import AccelerationDLQR, acceleration_linearisation
 from furuta_pin.controllers.base import Controller, StateFeedback
 from furuta_pin.controllers.io_linearising import IOLinearising
+from furuta_pin.controllers.kernel import Kernel
 from furuta_pin.controllers.lqr import LQR, bryson_weights, rig_dlqr
 from furuta_pin.controllers.scales import RigScales
 from furuta_pin.controllers.smooth import SmoothController
@@ -163,10 +164,21 @@ def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR | Acceler
             weight=W,
             linear=acceleration_linearisation(model),
             law=lambda x: stabiliser(0.0, x),
+            settle=_settle(stabiliser, scales),
         )
     Q, R = bryson_weights(scales)
     W = Q + R * np.outer(stabiliser.K, stabiliser.K)
     return lyapunov_region(model, stabiliser.K, scales.ts, scales.torque_limit, weight=W)
+
+
+#: The horizon of the catch region's sampled region-of-attraction estimate [natural periods].
+AUTO_SETTLE_PERIODS = 3.0
+
+
+def _settle(stabiliser: AccelerationDLQR, scales: RigScales) -> tuple[Kernel, float] | None:
+    """The stabiliser's kernel and the horizon of the region's growth (``None``: no kernel, no growth)."""
+    kernel = stabiliser.kernel()
+    return None if kernel is None else (kernel, AUTO_SETTLE_PERIODS * scales.period)
 
 
 def acceleration_weights(scales: RigScales) -> tuple[np.ndarray, float]:

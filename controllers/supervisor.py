@@ -54,10 +54,12 @@ from furuta_pin.controllers.kernel import (
     N_MEM,
     Kernel,
     compile_composed,
+    has_numba,
     initial_memory,
     kernel_of,
     njit,
 )
+from furuta_pin.controllers.lumped import model_block, model_terms
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.model.integrate import rk4_step
@@ -254,14 +256,18 @@ class LyapunovRegion:
     Attributes:
         P: the 3 x 3 slice, rows and columns ``(theta_pend, dtheta_arm, dtheta_pend)``.
         level: the catch level (a fraction :attr:`margin` of the verified level).
-        verified: the verified level ``c``: ``V`` decreases on ``{x' P4 x <= c}`` [-].
+        verified: the verified level ``c``: every sampled state of ``{x' P4 x <= c}`` is brought
+            into the one-sample level (a sampled region-of-attraction estimate) [-].
         margin: ``level / verified``, room for the measurement error at the catch [-].
+        one_sample: the level on which ``V`` decreases over one sample at every sampled state [-]
+            (``None``: the same as ``verified``, no growth asked).
     """
 
     P: np.ndarray = field(compare=False)
     level: float
     verified: float
     margin: float
+    one_sample: float | None = None
 
     def __call__(self, e: float, de: float, arm_rate: float = 0.0) -> bool:
         """Whether the pendulum error ``e``, its rate ``de`` and the arm rate are inside."""
@@ -320,6 +326,7 @@ def lyapunov_region(
     margin: float = 0.5,
     max_angle: float = 1.0,
     seed: int = 0,
+    settle: tuple[Kernel, float] | None = None,
 ) -> LyapunovRegion:
     """A catch region for ``u = -K x`` at sample period ``ts``: a verified level set of ``V = x' P x``.
 
@@ -334,6 +341,14 @@ def lyapunov_region(
        set is therefore a sampled estimate of a region of attraction of the saturated loop (the
        linear bound ``c <= u_max^2 / (K P^-1 K')``, inside which the torque never saturates, is
        far smaller on the torque-limited rigs).
+
+    4. With ``settle = (kernel, horizon)``, the stabiliser's compiled law and a horizon [s], the
+       level grows by :data:`GROWTH_STEP` while every seeded state on the larger level's surface
+       is brought into the one-sample level of step 3 within the horizon by the sampled,
+       torque-limited nonlinear loop (:func:`_grown_level`): a sampled region-of-attraction
+       estimate. The one-sample check keeps ``V`` decreasing inside; the growth admits states
+       whose ``V`` first rises (a pendulum approaching the top with the arm still turning) and
+       that the stabiliser still brings in. It is an estimate from samples, not a proof.
 
     The catch level is ``margin * c``: a state measured inside it (quantised angles, estimated
     rates) is still inside the verified set.
@@ -372,8 +387,112 @@ def lyapunov_region(
         raise ControllerError(
             f"no level set of the stabiliser's Lyapunov function passed the check at ts = {ts:g} s"
         )
+    verified = level
+    if settle is not None:
+        level = _grown_level(model, P, level, max_angle, ts, torque_limit, m, h, settle, samples, rng)
     keep = [1, 2, 3]
-    return LyapunovRegion(P[np.ix_(keep, keep)].copy(), margin * level, level, margin)
+    return LyapunovRegion(P[np.ix_(keep, keep)].copy(), margin * level, level, margin, verified)
+
+
+#: The growth factor of one step of the sampled region-of-attraction estimate [-].
+GROWTH_STEP = 1.25
+
+#: The most steps of growth (``GROWTH_STEP ** 14`` = 23 times the one-sample verified level).
+GROWTH_STEPS = 14
+
+
+def _grown_level(
+    model: FurutaModel,
+    P: np.ndarray,
+    level: float,
+    max_angle: float,
+    ts: float,
+    limit: float,
+    m: int,
+    h: float,
+    settle: tuple[Kernel, float],
+    samples: int,
+    rng: np.random.Generator,
+) -> float:
+    """The largest level ``GROWTH_STEP^k level`` from which every sampled state settles into ``{V < level}``.
+
+    ``settle`` is the stabiliser's kernel and the horizon [s]. Each candidate level's surface is
+    sampled (``samples`` seeded states) and every state is run through the sampled, torque-limited
+    nonlinear closed loop (the model's lumped closed form, :mod:`.lumped`, RK4 substeps ``h``); the
+    growth stops at the first level with a state that does not enter the one-sample verified set
+    ``{V < level}`` within the horizon, or whose pendulum half-width would exceed ``max_angle``.
+    Without a compiled closed form (:func:`~.lumped.model_block` ``None``, or no numba) the level is
+    returned unchanged.
+    """
+    kernel, horizon = settle
+    block = model_block(model)
+    if block is None or not has_numba():
+        return level
+    Pinv11 = float(np.linalg.inv(P)[1, 1])
+    steps = max(1, math.ceil(horizon / ts))
+    prm = np.ascontiguousarray(kernel.params)
+    grown = level
+    for _ in range(GROWTH_STEPS):
+        candidate = grown * GROWTH_STEP
+        if candidate * Pinv11 > max_angle**2:
+            break
+        X = _sample_ellipsoid(P, candidate, 2 * samples, rng)[:samples]  # the surface half
+        if not _settle_all(block, kernel.law, prm, kernel.initial(), X, P, level, limit, h, m, steps):
+            break
+        grown = candidate
+    return grown
+
+
+@njit
+def _lumped_rates(block: np.ndarray, s: np.ndarray, u: float) -> np.ndarray:
+    """``(da, dp, dda, ddp)`` of the lumped closed form at ``s`` under the arm torque ``u`` [N m]."""
+    m11, m12, m22, h1, h2 = model_terms(block, s[0], s[1], s[2], s[3])[:5]
+    det = m11 * m22 - m12 * m12
+    r1, r2 = u - h1, -h2
+    out = np.empty(4)
+    out[0], out[1] = s[2], s[3]
+    out[2] = (m22 * r1 - m12 * r2) / det
+    out[3] = (m11 * r2 - m12 * r1) / det
+    return out
+
+
+@njit
+def _settle_all(
+    block: np.ndarray,
+    law: Law,
+    prm: np.ndarray,
+    mem0: np.ndarray,
+    X: np.ndarray,
+    P: np.ndarray,
+    target: float,
+    limit: float,
+    h: float,
+    m: int,
+    steps: int,
+) -> bool:
+    """Whether every row of ``X`` enters ``{x' P x < target}`` within ``steps`` held samples of ``law``."""
+    for i in range(X.shape[0]):
+        s = X[i].copy()
+        mem = mem0.copy()
+        ok = False
+        for _k in range(steps):
+            u = law(prm, mem, 0.0, s[0], s[1], s[2], s[3])
+            u = min(max(u, -limit), limit)
+            for _ in range(m):
+                k1 = _lumped_rates(block, s, u)
+                k2 = _lumped_rates(block, s + 0.5 * h * k1, u)
+                k3 = _lumped_rates(block, s + 0.5 * h * k2, u)
+                k4 = _lumped_rates(block, s + h * k3, u)
+                s = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            v = s @ P @ s
+            if v < target:
+                ok = True
+                break
+            if not v < 1e3 * target:  # diverged (or nan)
+                break
+        if not ok:
+            return False
+    return True
 
 
 def _decreases(
