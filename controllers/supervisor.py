@@ -394,6 +394,16 @@ def lyapunov_region(
     return LyapunovRegion(P[np.ix_(keep, keep)].copy(), margin * level, level, margin, verified)
 
 
+_SETTLE: list[Callable[..., bool]] = []
+
+
+def _settle_all() -> Callable[..., bool]:
+    """:func:`_settle_all_py` compiled once, uncached (its argument is a law: a cache cannot pickle it)."""
+    if not _SETTLE:
+        _SETTLE.append(compile_composed(_settle_all_py))  # type: ignore[arg-type]  # a bool-valued function
+    return _SETTLE[0]
+
+
 #: The growth factor of one step of the sampled region-of-attraction estimate [-].
 GROWTH_STEP = 1.25
 
@@ -437,7 +447,7 @@ def _grown_level(
         if candidate * Pinv11 > max_angle**2:
             break
         X = _sample_ellipsoid(P, candidate, 2 * samples, rng)[:samples]  # the surface half
-        if not _settle_all(block, kernel.law, prm, kernel.initial(), X, P, level, limit, h, m, steps):
+        if not _settle_all()(block, kernel.law, prm, kernel.initial(), X, P, level, limit, h, m, steps):
             break
         grown = candidate
     return grown
@@ -456,8 +466,7 @@ def _lumped_rates(block: np.ndarray, s: np.ndarray, u: float) -> np.ndarray:
     return out
 
 
-@njit
-def _settle_all(
+def _settle_all_py(
     block: np.ndarray,
     law: Law,
     prm: np.ndarray,

@@ -82,13 +82,16 @@ TORQUE_SHARE = 0.95
 
 #: The gains of :meth:`AstromFurutaSwingUp.scaled` in the rig's units: the pivot acceleration
 #: limit ``L0 a_max`` as a fraction of ``g``, the energy gain ``k`` in units of ``a_max``, the
-#: arm damping in units of ``w0`` and the energy integral in units of ``w0``. They are the
-#: textbook rig's hand-tuned ``astrom`` entry (k = 60, a_max = 30 rad/s^2, arm rate 3 1/s)
-#: divided by its scales (g / L0 = 63.3 rad/s^2, w0 = 7.12 rad/s), rounded. The entry's arm
-#: position gain (3 1/s^2) is not carried over: the default run holds the arm where it is caught,
-#: and a position term on an arm that has turned several times overrules the energy law.
+#: arm damping in units of ``w0`` and the energy integral in units of ``w0``. The last three are the
+#: textbook rig's hand-tuned ``astrom`` entry (k = 60, a_max = 30 rad/s^2, arm rate 3 1/s) divided
+#: by its scales (g / L0 = 63.3 rad/s^2, w0 = 7.12 rad/s), rounded. The pivot limit is measured:
+#: with the catch region grown by its sampled region of attraction, 0.7 g catches all 48 feasible
+#: rigs of ``bench/urdf_family_catch.py --seeds 60`` (0.5 g: 47, seed 34 missed; 0.6 g: 45) and
+#: the textbook rig at 1.10 s (0.5 g: 1.87 s). The entry's arm position gain (3 1/s^2) is not
+#: carried over: the default run holds the arm where it is caught, and a position term on an arm
+#: that has turned several times overrules the energy law.
 ASTROM_UNITS: dict[str, float] = {
-    "pivot_g": 0.5,
+    "pivot_g": 0.7,
     "k_per_a_max": 6.0,
     "kd_w0": 0.42,
     "ki_w0": 0.08,
@@ -258,7 +261,7 @@ class AstromFurutaSwingUp(Controller):
     def scaled(cls, model: FurutaModel, scales: RigScales, e_margin: float = 0.1) -> AstromFurutaSwingUp:  # noqa: D417
         """The law in the rig's units (:data:`ASTROM_UNITS`), feasible under its torque limit.
 
-        ``a_max = min(0.5 g / L0, 0.8 tau_max / (M11 - M12^2/M22))``: half a ``g`` at the pivot,
+        ``a_max = min(0.7 g / L0, 0.8 tau_max / (M11 - M12^2/M22))``: 0.7 ``g`` at the pivot,
         but never more than 80 % of what the torque limit gives the arm's effective inertia
         (hanging), and clipped state by state to what the limit delivers; ``k = 6 a_max``; arm
         damping ``0.42 w0`` and no arm position term; the energy integral ``0.08 w0``; the coupled

@@ -156,3 +156,50 @@ def test_energy_band_is_the_extreme_pendulum_energy_on_the_region_slice():
     assert lo < 0.0 < hi
     assert lo == pytest.approx(E.min(), rel=1e-8)
     assert hi == pytest.approx(E.max(), rel=1e-8)
+
+
+def test_grown_region_settles_on_pinocchio_from_its_surface():
+    """The auto region's grown level: seeded states on its 4-D surface settle into the one-sample level.
+
+    The growth (:func:`lyapunov_region` step 4) runs on the compiled lumped closed form; here the
+    check is repeated on an independent engine: Pinocchio's forward dynamics with the package's RK4,
+    the stabiliser's per-sample Python law, the torque clipped to the rig's limit, a held sample of
+    ``ts`` in substeps of at most 1 ms, for the same horizon (3 natural periods).
+    """
+    import scipy.linalg as sla
+
+    from furuta_pin.controllers.acceleration_lqr import acceleration_linearisation
+    from furuta_pin.controllers.registry import AUTO_SETTLE_PERIODS, auto_region, auto_stabiliser
+    from furuta_pin.controllers.scales import RigScales
+    from furuta_pin.controllers.supervisor import _sample_ellipsoid
+    from furuta_pin.model.dynamics import load_model
+    from furuta_pin.model.integrate import rk4_step
+    from furuta_pin.model.linear import zoh
+
+    model = load_model("hernandez_guzman")
+    scales = RigScales.of(model)
+    stab = auto_stabiliser(model, scales)
+    region = auto_region(model, scales, stab)
+    assert region.one_sample is not None and region.verified > region.one_sample  # it grew
+    Ad, Bd = zoh(*acceleration_linearisation(model), scales.ts)
+    from furuta_pin.controllers.registry import acceleration_weights
+
+    Q, R = acceleration_weights(scales)
+    Acl = Ad - Bd @ stab.K.reshape(1, 4)
+    P = sla.solve_discrete_lyapunov(Acl.T, Q + R * np.outer(stab.K, stab.K))
+    P = 0.5 * (P + P.T)
+    np.testing.assert_allclose(P[1:, 1:], region.P, rtol=1e-12)  # the region's slice of the same P
+    X = _sample_ellipsoid(P, region.verified, 24, np.random.default_rng(7))[:12]  # surface states
+    m = max(1, math.ceil(scales.ts / 1e-3 - 1e-9))
+    h = scales.ts / m
+    steps = math.ceil(AUTO_SETTLE_PERIODS * scales.period / scales.ts)
+    for x0 in X:
+        assert float(x0 @ P @ x0) == pytest.approx(region.verified, rel=1e-9)
+        s = x0.copy()
+        for _ in range(steps):
+            u = min(max(stab(0.0, s), -scales.torque_limit), scales.torque_limit)
+            for _ in range(m):
+                s = rk4_step(lambda z, u=u: model.dynamics(z, u), s, h)
+            if float(s @ P @ s) < region.one_sample:
+                break
+        assert float(s @ P @ s) < region.one_sample, x0

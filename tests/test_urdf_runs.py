@@ -2,8 +2,8 @@
 
 The family is :func:`urdf_family.furuta_urdf` (seeds 0-59): every rig whose effort limit is
 feasible by construction (or absent) is designed by ``design --method dlqr --ts 0.005`` and
-checked stable against an independent zero-order-hold discretisation; a subset swings up,
-catches and balances in the suite (all 60 in ``bench/urdf_family_catch.py``); every
+checked stable against an independent zero-order-hold discretisation, and swings up, catches and
+balances with no flag (48 rigs; ``bench/urdf_family_catch.py`` runs more seeds); every
 infeasible one is refused with the torque it would need. Also here: the pendulum joint's
 Coulomb friction (:class:`~furuta_pin.plant.friction.PendulumFriction`) against the Coulomb
 oscillator's closed form, and the rule that each declared damping enters one component.
@@ -31,17 +31,20 @@ from furuta_pin.model.dynamics import FurutaModel, load_model  # noqa: E402
 from furuta_pin.model.friction import CoulombViscous  # noqa: E402
 from furuta_pin.plant.friction import ArmFriction, PendulumDamping, PendulumFriction  # noqa: E402
 from furuta_pin.sim.__main__ import main as sim_main  # noqa: E402
-from furuta_pin.sim.scenario import Scenario, plant_components, required_torque, run_scenario  # noqa: E402
+from furuta_pin.sim.scenario import (  # noqa: E402
+    ASSUMED_REQUIRED,
+    Scenario,
+    plant_components,
+    required_torque,
+    run_scenario,
+)
 from furuta_pin.sim.simulator import Plant, SimConfig, simulate  # noqa: E402
 
 SEEDS = range(60)
 PUBLIC = Path(__file__).parent / "data" / "public_urdfs"
-#: The suite's catch runs: the first rigs of the family that are not refused and whose pendulum
-#: inertia M22 is at most 50 times the arm's effective inertia (the failure mode left open:
-#: bench/urdf_family_catch.py and docs/simulation.md list the rigs beyond it).
-SUITE_CATCHES = 15
-SUITE_REQUIRED = 13
-HEAVY_PENDULUM = 50.0
+#: The suite's catch runs: every family rig of :data:`SEEDS` that is not refused (48 of 60), each of
+#: which must catch within 15 s and balance (bench/urdf_family_catch.py runs the same and more seeds).
+SUITE_CATCHES = 60
 
 
 def _write(tmp_path: Path, seed: int) -> tuple[Path, dict]:
@@ -115,41 +118,98 @@ def test_family_dlqr_at_5ms_is_stable(tmp_path, seed, capsys):
 
 
 def _catch_seeds() -> list[int]:
-    chosen = []
-    for seed in SEEDS:
-        xml, truth = furuta_urdf(seed)
-        if truth["options"]["limit_class"] == "infeasible":
-            continue
-        model = FurutaModel.from_urdf_text(
-            xml, gravity=truth["gravity"] if truth["gravity_declared"] else None
-        )
-        s = RigScales.of(model)
-        if s.m22 / s.arm_inertia_down <= HEAVY_PENDULUM:
-            chosen.append(seed)
-        if len(chosen) == SUITE_CATCHES:
-            break
-    return chosen
+    """The family seeds whose limit is feasible or absent (the runs that must catch)."""
+    return [seed for seed in SEEDS if furuta_urdf(seed)[1]["options"]["limit_class"] != "infeasible"][
+        :SUITE_CATCHES
+    ]
 
 
 def test_family_default_run_catches_and_balances(tmp_path):
-    """The default scenario (no option but the file and its gravity) catches within 15 s and balances on >= 13 of 15.
+    """The default scenario (no option but the file and its gravity) catches within 15 s and balances on every rig.
 
-    The 15 are the first runnable family rigs with a pendulum at most 50 times the arm's effective
-    inertia; the torque never exceeds the declared limit. bench/urdf_family_catch.py runs all 60
-    (docs/simulation.md lists the failures: seeds 15 and 18 of these 15 miss).
+    Every family rig of seeds 0-59 whose limit is feasible or absent (48 rigs); the torque never
+    exceeds the declared limit, nor the assumed one (4 times the required torque) where none is declared.
     """
-    missed = []
+    missed, ran = [], 0
     for seed in _catch_seeds():
         path, truth = _write(tmp_path, seed)
         gravity = tuple(truth["gravity"]) if truth["gravity_declared"] else None
         res = run_scenario(Scenario(rig=str(path), gravity=gravity))
+        ran += 1
         if not (res.caught and res.balanced and res.t_catch is not None and res.t_catch < 15.0):
             missed.append((seed, res.t_catch))
-        if math.isfinite(truth["torque_limit"]):
-            assert res.max_abs_torque <= truth["torque_limit"] * (1 + 1e-12), seed
+        limit = truth["torque_limit"]
+        if math.isinf(limit):
+            assert res.decisions.torque_limit_source == "assumed", seed
+            need = required_torque(RigScales.of(res.model, res.config.ts), truth["joint_friction"][0])
+            assert res.decisions.torque_limit == pytest.approx(ASSUMED_REQUIRED * need, rel=1e-12), seed
+            limit = res.decisions.torque_limit
+        assert res.max_abs_torque <= limit * (1 + 1e-12), seed
         if gravity is not None:
             assert np.allclose(res.decisions.declared.conventions["gravity"], gravity, rtol=0, atol=1e-12)
-    assert len(missed) <= SUITE_CATCHES - SUITE_REQUIRED, missed
+    assert ran == 48 and not missed, missed
+
+
+def test_derived_period_follows_a_fast_upright_pole_below_1_ms(tmp_path):
+    """Family seed 52 (upright pole ~150 1/s): the derived period is 0.2 ms, the largest grid value with p_u ts <= 0.05."""
+    from controllers.scales import TS_GRID, derived_ts
+    from furuta_pin.model.linear import linearise, unstable_pole
+
+    path, truth = _write(tmp_path, 52)
+    model = _model(path, truth)
+    pole = unstable_pole(linearise(model)[0])
+    ts = derived_ts(model)
+    assert ts == 0.0002 and pole * ts <= 0.05 < pole * min(t for t in TS_GRID if t > ts)
+
+
+def test_no_declared_limit_is_assumed_and_said(tmp_path, capsys):
+    """A 1.5 m, 0.3 kg pendulum URDF with no effort: the run assumes 4 x the required torque, says so, and catches."""
+    import dataclasses
+    import re
+
+    from furuta_pin.description.rig import PRESETS
+    from furuta_pin.description.urdf import write_urdf
+
+    rig = dataclasses.replace(
+        PRESETS["hernandez_guzman"],
+        name="long",
+        pend_mass=0.3,
+        pend_com=0.75,
+        pend_length=1.5,
+        pend_inertia=(0.3 * 1.5**2 / 12, 0.3 * 1.5**2 / 12, 1e-5),
+        torque_limit=math.inf,
+    )
+    path = tmp_path / "long.urdf"
+    path.write_text(re.sub(r'effort="[^"]*"', "", write_urdf(rig)))
+    assert sim_main(["--rig", str(path), "--json", "--out", str(tmp_path / "out")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    model = load_model(path)
+    need = required_torque(RigScales.of(model, out["ts"]))
+    assert out["torque_limit_source"] == "assumed"
+    assert out["torque_limit"] == pytest.approx(ASSUMED_REQUIRED * need, rel=1e-12)
+    assert out["max_abs_torque"] <= out["torque_limit"] * (1 + 1e-12)
+    assert out["caught"] and out["balanced"] and out["t_catch"] < 15.0
+    assert sim_main(["--rig", str(path), "--duration", "0.05", "--out", str(tmp_path / "o2")]) == 0
+    assert "(assumed: the file declares none" in capsys.readouterr().out
+
+
+def test_tilted_mount_is_reported_in_the_summary(tmp_path, capsys):
+    """A textbook URDF mounted 10 deg off level: conventions record the tilt (to 1e-9 rad) and the summary says it."""
+    from furuta_pin.description.rig import PRESETS
+    from furuta_pin.description.urdf import write_urdf
+
+    tilt = math.radians(10.0)
+    mount = (
+        '<link name="world"/>\n  <joint name="mount" type="fixed"><parent link="world"/><child link="base"/>'
+        f'<origin xyz="0 0 0" rpy="{tilt!r} 0 0"/></joint>\n  <link name="base">'
+    )
+    path = tmp_path / "tilted.urdf"
+    path.write_text(write_urdf(PRESETS["hernandez_guzman"]).replace('<link name="base">', mount, 1))
+    assert sim_main(["--rig", str(path), "--duration", "0.05", "--json", "--out", str(tmp_path / "out")]) == 0
+    conv = json.loads(capsys.readouterr().out)["conventions"]
+    assert conv["arm_tilt"] == pytest.approx(tilt, abs=1e-9)
+    assert sim_main(["--rig", str(path), "--duration", "0.05", "--out", str(tmp_path / "o2")]) == 0
+    assert "the arm axis is tilted 10 deg from the vertical" in capsys.readouterr().out
 
 
 def test_family_infeasible_limits_are_refused_naming_the_torque(tmp_path, capsys):

@@ -265,6 +265,8 @@ def _summary_text(summary: dict[str, Any]) -> str:
     )
     drive = summary.get("drive", "torque")
     actuator = f"torque limit {_number(summary.get('torque_limit'), 'N m')}"
+    if summary.get("torque_limit_source") == "assumed":
+        actuator += " (assumed: the file declares none; 4 times the torque the run requires)"
     if drive == "voltage":
         actuator += f" (stall), voltage drive, limit {_number(summary['saturation'], 'V', 'g')}"
     conv = summary.get("conventions") or {}
@@ -275,6 +277,11 @@ def _summary_text(summary: dict[str, Any]) -> str:
             f"{conv['pendulum_offset']:.6g} rad of the file's pendulum angle"
             + (" (the file's angles are the package's)" if identity else " (converted)")
         )
+        if math.degrees(float(conv.get("arm_tilt", 0.0))) >= 0.05:  # a mount not level: say it
+            conv_text += (
+                f"; the arm axis is tilted {math.degrees(float(conv['arm_tilt'])):.3g} deg from the vertical "
+                "(gravity acts on the arm angle)"
+            )
     else:
         conv_text = "; ".join(f"{k} = {v}" for k, v in conv.items()) or "none recorded"
     lines = [

@@ -8,7 +8,8 @@ This is the library behind ``python -m furuta_pin.sim``. The default scenario ta
   rig's, else one derived from the dynamics (:func:`~furuta_pin.controllers.scales.derived_ts`);
 * the sensors: the rig's encoders where it declares them, else exact angles; rates by
   backward difference;
-* the actuator: the rig's torque limit; a voltage-driven rig (``Rig.drive = "voltage"``, the
+* the actuator: the rig's torque limit (none declared: :data:`ASSUMED_REQUIRED` times
+  :func:`required_torque`, reported as assumed); a voltage-driven rig (``Rig.drive = "voltage"``, the
   QUBE-Servo 2) is driven through its motor model (:class:`~furuta_pin.plant.drive.VoltageMotor`,
   back-EMF, the amplifier's voltage limit) and the controller's torque becomes a voltage
   (:class:`~furuta_pin.controllers.voltage_drive.VoltageCommand`);
@@ -54,6 +55,7 @@ from furuta_pin.sim.log import SimLog
 from furuta_pin.sim.simulator import Plant, SimConfig, Simulator
 
 __all__ = [
+    "ASSUMED_REQUIRED",
     "BALANCE_TOL",
     "BALANCE_WINDOW",
     "DEFAULT_X0",
@@ -78,6 +80,12 @@ BALANCE_TOL = 0.05  # [rad]
 BALANCE_WINDOW = 2.0  # [s]
 REQUIRED_NATURAL = 1.5  # [-] the refused torque limits are below this many natural torques
 REQUIRED_REACTION = 1.0 / 0.6  # [-] ... or below this many of the pendulum's largest reaction on the arm
+#: A torque-driven rig that declares no limit is run with this many times its required torque
+#: (:func:`required_torque`) as its limit, and the summary says so: a real actuator has one, and an
+#: unlimited swing-up pumps so hard on a long pendulum that it cannot shed the surplus (a 1.5 m,
+#: 0.3 kg pendulum on the textbook arm: peak 26 N m, never caught). 4 is inside the family's
+#: feasible range (4/3 to 20/3 times, tests/urdf_family.py), all of which catch.
+ASSUMED_REQUIRED = 4.0  # [-]
 
 
 @dataclass(frozen=True)
@@ -140,6 +148,9 @@ class Decisions:
         saturation: the simulator's limit on the command (N m, or V under voltage drive).
         compensation: the LuGre compensation is on.
         declared: the model's declared facts.
+        torque_limit_source: ``"rig"`` (declared, or none under voltage drive), ``"given"``
+            (``Scenario.saturation``) or ``"assumed"`` (none declared: :data:`ASSUMED_REQUIRED` times
+            :func:`required_torque`).
     """
 
     ts: float  # [s]
@@ -151,6 +162,7 @@ class Decisions:
     saturation: float  # [N m] or [V]
     compensation: bool
     declared: Declared
+    torque_limit_source: str = "rig"
 
 
 @dataclass
@@ -201,6 +213,7 @@ class RunResult:
             "saturation": None if math.isinf(self.config.saturation) else self.config.saturation,
             "saturation_unit": "V" if motor is not None else "N m",
             "torque_limit": None if math.isinf(limit) else limit,
+            "torque_limit_source": d.torque_limit_source if d is not None else "given",
             "drive": d.drive if d is not None else "torque",
             "quantise": sc.quantise,
             "sensors": d.sensors if d is not None else ("encoders" if sc.quantise else "exact"),
@@ -294,10 +307,18 @@ def decide(sc: Scenario, model: FurutaModel) -> Decisions:
     if sc.drive not in ("rig", "torque"):
         raise SimulationError(f"Scenario field 'drive' must be 'rig' or 'torque', got {sc.drive!r}")
     voltage = sc.drive == "rig" and facts.motor is not None
+    limit_source = "rig"
     if sc.saturation == "rig":
         limit = facts.torque_limit
+        if math.isinf(limit) and facts.motor is None:  # none declared: assume one, and say so
+            stick = (
+                _breakaway(facts.arm_friction) if facts.arm_friction is not None else facts.joint_friction[0]
+            )
+            need = required_torque(RigScales.of(model, ts, math.inf), stick if sc.friction else 0.0)
+            limit, limit_source = ASSUMED_REQUIRED * need, "assumed"
         sat = facts.motor.voltage_limit if voltage and facts.motor is not None else limit
     else:
+        limit_source = "given"
         limit = sat = float(sc.saturation)
         if voltage and facts.motor is not None:
             sat = min(facts.motor.voltage_limit, limit * facts.motor.r / facts.motor.km)
@@ -314,6 +335,7 @@ def decide(sc: Scenario, model: FurutaModel) -> Decisions:
         saturation=sat,
         compensation=compensation,
         declared=facts,
+        torque_limit_source=limit_source,
     )
 
 
