@@ -28,7 +28,13 @@ from furuta_pin.model.declared import declared
 from furuta_pin.model.linear import dlqr_gain, linearise, unstable_pole, zoh
 from furuta_pin.plant.drive import VoltageMotor
 from furuta_pin.sim.__main__ import main
-from furuta_pin.sim.scenario import REQUIRED_NATURAL, Scenario, run_scenario
+from furuta_pin.sim.scenario import (
+    ASSUMED_REQUIRED,
+    REQUIRED_NATURAL,
+    Scenario,
+    required_torque,
+    run_scenario,
+)
 from furuta_pin.sim.simulator import Plant, SimConfig, Simulator
 
 JSON_KEYS = {"ts", "saturation", "quantise", "friction", "conventions", "sensors", "torque_limit"}
@@ -73,7 +79,14 @@ def test_default_run_catches_and_balances_on_every_preset(argv, ts, tmp_path, ca
     assert out["ts"] == ts and out["controller"] == "auto"
     assert out["caught"] is True and 0.0 < out["t_catch"] < 15.0 and out["balanced"] is True
     assert out["sensors"] == "encoders" and out["counts_per_rev"] == list(rig.counts_per_rev)
-    assert out["torque_limit"] == (None if math.isinf(rig.torque_limit) else rig.torque_limit)
+    if math.isinf(rig.torque_limit) and rig.drive == "torque":  # none declared: 4 x the required torque, said
+        model = load_model(out["rig"])
+        need = required_torque(RigScales.of(model, ts), 0.0)
+        assert out["torque_limit_source"] == "assumed"
+        assert out["torque_limit"] == pytest.approx(ASSUMED_REQUIRED * need, rel=1e-12)
+        assert out["max_abs_torque"] <= out["torque_limit"] * (1 + 1e-12)
+    else:
+        assert out["torque_limit"] == rig.torque_limit and out["torque_limit_source"] == "rig"
     expected_friction = (facts.arm_friction is not None or facts.joint_damping[0] > 0) + (
         facts.joint_damping[1] > 0
     )
