@@ -400,7 +400,7 @@ _SETTLE: list[Callable[..., bool]] = []
 def _settle_all() -> Callable[..., bool]:
     """:func:`_settle_all_py` compiled once, uncached (its argument is a law: a cache cannot pickle it)."""
     if not _SETTLE:
-        _SETTLE.append(compile_composed(_settle_all_py))  # type: ignore[arg-type]  # a bool-valued function
+        _SETTLE.append(compile_composed(_settle_all_py))
     return _SETTLE[0]
 
 

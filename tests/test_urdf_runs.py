@@ -193,10 +193,16 @@ def test_no_declared_limit_is_assumed_and_said(tmp_path, capsys):
     assert "(assumed: the file declares none" in capsys.readouterr().out
 
 
-def test_tilted_mount_is_reported_in_the_summary(tmp_path, capsys):
-    """A textbook URDF mounted 10 deg off level: conventions record the tilt (to 1e-9 rad) and the summary says it."""
+def test_tilted_mount_is_reported_caught_and_balanced_about_its_moving_upright(tmp_path, capsys):
+    """A textbook URDF mounted 10 deg off level: the tilt is recorded and printed, and the default run catches and balances.
+
+    On a tilted base the upright moves with the arm: ``upright_angle`` must zero Pinocchio's
+    generalised gravity on the pendulum joint (1e-12 of m1 g l1) and be its potential's maximum there;
+    the run is balanced about it over the last 2 s.
+    """
     from furuta_pin.description.rig import PRESETS
     from furuta_pin.description.urdf import write_urdf
+    from furuta_pin.sim.scenario import upright_angle
 
     tilt = math.radians(10.0)
     mount = (
@@ -205,9 +211,22 @@ def test_tilted_mount_is_reported_in_the_summary(tmp_path, capsys):
     )
     path = tmp_path / "tilted.urdf"
     path.write_text(write_urdf(PRESETS["hernandez_guzman"]).replace('<link name="base">', mount, 1))
-    assert sim_main(["--rig", str(path), "--duration", "0.05", "--json", "--out", str(tmp_path / "out")]) == 0
-    conv = json.loads(capsys.readouterr().out)["conventions"]
-    assert conv["arm_tilt"] == pytest.approx(tilt, abs=1e-9)
+    model = load_model(path)
+    arms = np.linspace(-3.0, 3.0, 7)
+    ups = upright_angle(model, arms)
+    mgl = RigScales.of(model).mgl
+    for a, p in zip(arms, ups):
+        assert abs(model.gravity(np.array((a, p)))[1]) <= 1e-12 * mgl
+        for dp in (-0.01, 0.01):
+            assert model.potential_energy(np.array((a, p))) > model.potential_energy(np.array((a, p + dp)))
+    assert np.ptp(ups) > 0.1  # the upright does move with the arm
+    assert sim_main(["--rig", str(path), "--json", "--out", str(tmp_path / "out")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["conventions"]["arm_tilt"] == pytest.approx(tilt, abs=1e-9)
+    assert out["caught"] and out["balanced"] and out["t_catch"] < 15.0
+    a_end, p_end = out["final_state"][:2]
+    err = (p_end - float(upright_angle(model, np.array([a_end]))[0]) + math.pi) % (2 * math.pi) - math.pi
+    assert abs(err) < 0.05
     assert sim_main(["--rig", str(path), "--duration", "0.05", "--out", str(tmp_path / "o2")]) == 0
     assert "the arm axis is tilted 10 deg from the vertical" in capsys.readouterr().out
 

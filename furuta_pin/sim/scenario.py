@@ -22,8 +22,9 @@ Every decision is in :meth:`RunResult.summary` (the ``--json`` object) and in th
 All the facts a model declares are read through one accessor,
 :func:`furuta_pin.model.declared.declared`.
 
-"Balanced" means ``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below 0.05 rad
-over the last 2 s of the run.
+"Balanced" means ``|theta_pend - p*(theta_arm)|`` wrapped to ``[-pi, pi)`` stays below 0.05 rad
+over the last 2 s of the run, ``p*`` the pendulum angle of the highest centre of mass at that arm
+angle (:func:`upright_angle`: zero on a level base, moving with the arm on a tilted mount).
 """
 
 from __future__ import annotations
@@ -71,6 +72,7 @@ __all__ = [
     "required_torque",
     "run_scenario",
     "supervisor_of",
+    "upright_angle",
 ]
 
 logger = logging.getLogger(__name__)
@@ -246,11 +248,40 @@ def _report(controller: Controller) -> dict[str, object]:
     return {"controller_report": report()} if callable(report) else {}
 
 
-def balanced(log: SimLog, tol: float = BALANCE_TOL, window: float = BALANCE_WINDOW) -> bool:
-    """``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below ``tol`` over the last ``window`` seconds."""
+def balanced(
+    log: SimLog, tol: float = BALANCE_TOL, window: float = BALANCE_WINDOW, model: FurutaModel | None = None
+) -> bool:
+    """``|theta_pend - p*(theta_arm)|`` wrapped to ``[-pi, pi)`` stays below ``tol`` over the last ``window`` s.
+
+    ``p*`` is :func:`upright_angle` of ``model`` (zero without a model, and on a level base).
+    """
     last = log.t >= log.t[-1] - window - 1e-12
-    e = (log.x[last, 1] + math.pi) % (2.0 * math.pi) - math.pi
+    up = 0.0 if model is None else upright_angle(model, log.x[last, 0])
+    e = (log.x[last, 1] - up + math.pi) % (2.0 * math.pi) - math.pi
     return bool(np.all(np.abs(e) < tol))
+
+
+def upright_angle(model: FurutaModel, theta_arm: np.ndarray) -> np.ndarray | float:
+    """The pendulum angle of the highest pendulum centre of mass at each arm angle [rad].
+
+    For any two-joint chain ``V(a, p) = A(a) cos p + B(a) sin p + C(a)`` (:mod:`controllers.lumped`),
+    so the top is ``p* = atan2(B, A)`` with ``A = (V(a, 0) - V(a, pi)) / 2`` and
+    ``B = V(a, pi/2) - (V(a, 0) + V(a, pi)) / 2``. On a level base ``V`` does not depend on ``a``
+    and ``p* = 0`` (the loader's zero); on a tilted mount the upright moves with the arm (a 10 deg
+    tilt: 0.14 rad at an arm angle of -1.38 rad), and so does the balance it is held in.
+    """
+
+    def terms(a: float) -> tuple[float, float]:
+        v0, v90, v180 = (model.potential_energy(np.array((a, p))) for p in (0.0, 0.5 * math.pi, math.pi))
+        return 0.5 * (v0 - v180), v90 - 0.5 * (v0 + v180)
+
+    a0, b0 = terms(0.0)
+    a1, b1 = terms(0.5 * math.pi)
+    scale = abs(a0) or 1.0
+    if abs(a1 - a0) <= 1e-12 * scale and abs(b1 - b0) <= 1e-12 * scale:  # level: V independent of the arm
+        return 0.0
+    arms = np.asarray(theta_arm, dtype=float)
+    return np.array([math.atan2(*reversed(terms(float(a)))) for a in arms])
 
 
 def _breakaway(law: object) -> float:
@@ -502,7 +533,7 @@ def run_scenario(
         config,
         caught,
         t_catch,
-        balanced(log),
+        balanced(log, model=model),
         components=components,
         decisions=decisions,
     )
