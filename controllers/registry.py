@@ -28,7 +28,6 @@ import numpy as np
 from furuta_pin.controllers.acceleration_lqr import AccelerationDLQR, acceleration_linearisation
 from furuta_pin.controllers.base import Controller, StateFeedback
 from furuta_pin.controllers.io_linearising import IOLinearising
-from furuta_pin.controllers.kernel import Kernel
 from furuta_pin.controllers.lqr import LQR, bryson_weights, rig_dlqr
 from furuta_pin.controllers.scales import RigScales
 from furuta_pin.controllers.smooth import SmoothController
@@ -175,10 +174,9 @@ def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR | Acceler
 AUTO_SETTLE_PERIODS = 3.0
 
 
-def _settle(stabiliser: AccelerationDLQR, scales: RigScales) -> tuple[Kernel, float] | None:
-    """The stabiliser's kernel and the horizon of the region's growth (``None``: no kernel, no growth)."""
-    kernel = stabiliser.kernel()
-    return None if kernel is None else (kernel, AUTO_SETTLE_PERIODS * scales.period)
+def _settle(stabiliser: AccelerationDLQR, scales: RigScales) -> tuple[np.ndarray, float]:
+    """The stabiliser's gain and the horizon of the region's growth [s]."""
+    return stabiliser.K, AUTO_SETTLE_PERIODS * scales.period
 
 
 def acceleration_weights(scales: RigScales) -> tuple[np.ndarray, float]:

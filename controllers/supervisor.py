@@ -45,6 +45,7 @@ from typing import Literal
 import numpy as np
 import scipy.linalg as sla
 
+from furuta_pin.controllers.acceleration_lqr import acc_dlqr_law
 from furuta_pin.controllers.base import Controller
 from furuta_pin.controllers.kernel import (
     MEM_ARM_TARGET,
@@ -326,7 +327,7 @@ def lyapunov_region(
     margin: float = 0.5,
     max_angle: float = 1.0,
     seed: int = 0,
-    settle: tuple[Kernel, float] | None = None,
+    settle: tuple[np.ndarray, float] | None = None,
 ) -> LyapunovRegion:
     """A catch region for ``u = -K x`` at sample period ``ts``: a verified level set of ``V = x' P x``.
 
@@ -342,7 +343,7 @@ def lyapunov_region(
        linear bound ``c <= u_max^2 / (K P^-1 K')``, inside which the torque never saturates, is
        far smaller on the torque-limited rigs).
 
-    4. With ``settle = (kernel, horizon)``, the stabiliser's compiled law and a horizon [s], the
+    4. With ``settle = (K, horizon)``, the gain of an acceleration DLQR and a horizon [s], the
        level grows by :data:`GROWTH_STEP` while every seeded state on the larger level's surface
        is brought into the one-sample level of step 3 within the horizon by the sampled,
        torque-limited nonlinear loop (:func:`_grown_level`): a sampled region-of-attraction
@@ -394,16 +395,6 @@ def lyapunov_region(
     return LyapunovRegion(P[np.ix_(keep, keep)].copy(), margin * level, level, margin, verified)
 
 
-_SETTLE: list[Callable[..., bool]] = []
-
-
-def _settle_all() -> Callable[..., bool]:
-    """:func:`_settle_all_py` compiled once, uncached (its argument is a law: a cache cannot pickle it)."""
-    if not _SETTLE:
-        _SETTLE.append(compile_composed(_settle_all_py))
-    return _SETTLE[0]
-
-
 #: The growth factor of one step of the sampled region-of-attraction estimate [-].
 GROWTH_STEP = 1.25
 
@@ -420,13 +411,15 @@ def _grown_level(
     limit: float,
     m: int,
     h: float,
-    settle: tuple[Kernel, float],
+    settle: tuple[np.ndarray, float],
     samples: int,
     rng: np.random.Generator,
 ) -> float:
     """The largest level ``GROWTH_STEP^k level`` from which every sampled state settles into ``{V < level}``.
 
-    ``settle`` is the stabiliser's kernel and the horizon [s]. Each candidate level's surface is
+    ``settle`` is the arm-acceleration gain of an
+    :class:`~furuta_pin.controllers.acceleration_lqr.AccelerationDLQR` (run as its compiled law,
+    the linearising torque) and the horizon [s]. Each candidate level's surface is
     sampled (``samples`` seeded states) and every state is run through the sampled, torque-limited
     nonlinear closed loop (the model's lumped closed form, :mod:`.lumped`, RK4 substeps ``h``); the
     growth stops at the first level with a state that does not enter the one-sample verified set
@@ -434,20 +427,20 @@ def _grown_level(
     Without a compiled closed form (:func:`~.lumped.model_block` ``None``, or no numba) the level is
     returned unchanged.
     """
-    kernel, horizon = settle
+    gain, horizon = settle
     block = model_block(model)
     if block is None or not has_numba():
         return level
+    prm = np.ascontiguousarray(np.append(block, np.asarray(gain, dtype=float).reshape(4)))
     Pinv11 = float(np.linalg.inv(P)[1, 1])
     steps = max(1, math.ceil(horizon / ts))
-    prm = np.ascontiguousarray(kernel.params)
     grown = level
     for _ in range(GROWTH_STEPS):
         candidate = grown * GROWTH_STEP
         if candidate * Pinv11 > max_angle**2:
             break
         X = _sample_ellipsoid(P, candidate, 2 * samples, rng)[:samples]  # the surface half
-        if not _settle_all()(block, kernel.law, prm, kernel.initial(), X, P, level, limit, h, m, steps):
+        if not _settle_all(prm, X, P, level, limit, h, m, steps):
             break
         grown = candidate
     return grown
@@ -455,7 +448,7 @@ def _grown_level(
 
 @njit
 def _lumped_rates(block: np.ndarray, s: np.ndarray, u: float) -> np.ndarray:
-    """``(da, dp, dda, ddp)`` of the lumped closed form at ``s`` under the arm torque ``u`` [N m]."""
+    """``(da, dp, dda, ddp)`` of the lumped closed form ``block[:N_MODEL]`` at ``s`` under the arm torque ``u`` [N m]."""
     m11, m12, m22, h1, h2 = model_terms(block, s[0], s[1], s[2], s[3])[:5]
     det = m11 * m22 - m12 * m12
     r1, r2 = u - h1, -h2
@@ -466,11 +459,9 @@ def _lumped_rates(block: np.ndarray, s: np.ndarray, u: float) -> np.ndarray:
     return out
 
 
-def _settle_all_py(
-    block: np.ndarray,
-    law: Law,
+@njit
+def _settle_all(
     prm: np.ndarray,
-    mem0: np.ndarray,
     X: np.ndarray,
     P: np.ndarray,
     target: float,
@@ -479,19 +470,22 @@ def _settle_all_py(
     m: int,
     steps: int,
 ) -> bool:
-    """Whether every row of ``X`` enters ``{x' P x < target}`` within ``steps`` held samples of ``law``."""
+    """Whether every row of ``X`` enters ``{x' P x < target}`` within ``steps`` held samples.
+
+    The law is :func:`~.acceleration_lqr.acc_dlqr_law` on ``prm`` (the model block, then the gain).
+    """
+    mem = np.zeros(N_MEM)  # the law is stateless
     for i in range(X.shape[0]):
         s = X[i].copy()
-        mem = mem0.copy()
         ok = False
         for _k in range(steps):
-            u = law(prm, mem, 0.0, s[0], s[1], s[2], s[3])
+            u = acc_dlqr_law(prm, mem, 0.0, s[0], s[1], s[2], s[3])
             u = min(max(u, -limit), limit)
             for _ in range(m):
-                k1 = _lumped_rates(block, s, u)
-                k2 = _lumped_rates(block, s + 0.5 * h * k1, u)
-                k3 = _lumped_rates(block, s + 0.5 * h * k2, u)
-                k4 = _lumped_rates(block, s + h * k3, u)
+                k1 = _lumped_rates(prm, s, u)
+                k2 = _lumped_rates(prm, s + 0.5 * h * k1, u)
+                k3 = _lumped_rates(prm, s + 0.5 * h * k2, u)
+                k4 = _lumped_rates(prm, s + h * k3, u)
                 s = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             v = s @ P @ s
             if v < target:
