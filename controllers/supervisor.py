@@ -341,7 +341,8 @@ def lyapunov_region(
        ``torque_limit``); while ``V`` fails to decrease at any of them, ``c`` shrinks by 0.8. The
        set is therefore a sampled estimate of a region of attraction of the saturated loop (the
        linear bound ``c <= u_max^2 / (K P^-1 K')``, inside which the torque never saturates, is
-       far smaller on the torque-limited rigs).
+       far smaller on the torque-limited rigs). With ``settle`` (an acceleration DLQR, below) the check
+       runs on its compiled law and the lumped closed form (:mod:`.lumped`, Pinocchio to 1e-11).
 
     4. With ``settle = (K, horizon)``, the gain of an acceleration DLQR and a horizon [s], the
        level grows by :data:`GROWTH_STEP` while every seeded state on the larger level's surface
@@ -379,9 +380,14 @@ def lyapunov_region(
     m = max(1, math.ceil(ts / substep - 1e-9))
     h = ts / m
     rng = np.random.default_rng(seed)
+    compiled = None if settle is None else _compiled_law(model, settle[0])
     for _ in range(60):
         X = _sample_ellipsoid(P, level, samples, rng)
-        if _decreases(model, K, P, X, torque_limit, h, m, law):
+        if compiled is not None:
+            ok = bool(_decrease_all(compiled, X, P, torque_limit, h, m))
+        else:
+            ok = _decreases(model, K, P, X, torque_limit, h, m, law)
+        if ok:
             break
         level *= 0.8
     else:
@@ -428,10 +434,9 @@ def _grown_level(
     returned unchanged.
     """
     gain, horizon = settle
-    block = model_block(model)
-    if block is None or not has_numba():
+    prm = _compiled_law(model, gain)
+    if prm is None:
         return level
-    prm = np.ascontiguousarray(np.append(block, np.asarray(gain, dtype=float).reshape(4)))
     Pinv11 = float(np.linalg.inv(P)[1, 1])
     steps = max(1, math.ceil(horizon / ts))
     grown = level
@@ -444,6 +449,39 @@ def _grown_level(
             break
         grown = candidate
     return grown
+
+
+def _compiled_law(model: FurutaModel, gain: np.ndarray) -> np.ndarray | None:
+    """The parameters of :func:`~.acceleration_lqr.acc_dlqr_law` for ``gain`` (``None``: no compiled closed form)."""
+    block = model_block(model)
+    if block is None or not has_numba():
+        return None
+    return np.ascontiguousarray(np.append(block, np.asarray(gain, dtype=float).reshape(4)))
+
+
+@njit
+def _rk4_held(prm: np.ndarray, s: np.ndarray, u: float, h: float, m: int) -> np.ndarray:
+    """``m`` RK4 steps of ``h`` [s] of the lumped closed form under the held torque ``u`` [N m]."""
+    for _ in range(m):
+        k1 = _lumped_rates(prm, s, u)
+        k2 = _lumped_rates(prm, s + 0.5 * h * k1, u)
+        k3 = _lumped_rates(prm, s + 0.5 * h * k2, u)
+        k4 = _lumped_rates(prm, s + h * k3, u)
+        s = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return s
+
+
+@njit
+def _decrease_all(prm: np.ndarray, X: np.ndarray, P: np.ndarray, limit: float, h: float, m: int) -> bool:
+    """:func:`_decreases` for :func:`~.acceleration_lqr.acc_dlqr_law` on ``prm``, on the lumped closed form."""
+    mem = np.zeros(N_MEM)  # the law is stateless
+    for i in range(X.shape[0]):
+        x = X[i].copy()
+        u = min(max(acc_dlqr_law(prm, mem, 0.0, x[0], x[1], x[2], x[3]), -limit), limit)
+        s = _rk4_held(prm, x, u, h, m)
+        if not s @ P @ s < x @ P @ x:
+            return False
+    return True
 
 
 @njit
@@ -481,12 +519,7 @@ def _settle_all(
         for _k in range(steps):
             u = acc_dlqr_law(prm, mem, 0.0, s[0], s[1], s[2], s[3])
             u = min(max(u, -limit), limit)
-            for _ in range(m):
-                k1 = _lumped_rates(prm, s, u)
-                k2 = _lumped_rates(prm, s + 0.5 * h * k1, u)
-                k3 = _lumped_rates(prm, s + 0.5 * h * k2, u)
-                k4 = _lumped_rates(prm, s + h * k3, u)
-                s = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            s = _rk4_held(prm, s, u, h, m)
             v = s @ P @ s
             if v < target:
                 ok = True
