@@ -166,10 +166,20 @@ def auto_region(model: FurutaModel, scales: RigScales, stabiliser: LQR | Acceler
             weight=W,
             linear=acceleration_linearisation(model),
             law=lambda x: stabiliser(0.0, x),
+            settle=_settle(stabiliser, scales),
         )
     Q, R = bryson_weights(scales)
     W = Q + R * np.outer(stabiliser.K, stabiliser.K)
     return lyapunov_region(model, stabiliser.K, scales.ts, scales.torque_limit, weight=W)
+
+
+#: The horizon of the catch region's sampled region-of-attraction estimate [natural periods].
+AUTO_SETTLE_PERIODS = 3.0
+
+
+def _settle(stabiliser: AccelerationDLQR, scales: RigScales) -> tuple[np.ndarray, float]:
+    """The stabiliser's gain and the horizon of the region's growth [s]."""
+    return stabiliser.K, AUTO_SETTLE_PERIODS * scales.period
 
 
 def acceleration_weights(scales: RigScales) -> tuple[np.ndarray, float]:

@@ -8,7 +8,8 @@ This is the library behind ``python -m furuta_pin.sim``. The default scenario ta
   rig's, else one derived from the dynamics (:func:`~furuta_pin.controllers.scales.derived_ts`);
 * the sensors: the rig's encoders where it declares them, else exact angles; rates by
   backward difference;
-* the actuator: the rig's torque limit; a voltage-driven rig (``Rig.drive = "voltage"``, the
+* the actuator: the rig's torque limit (none declared: :data:`ASSUMED_REQUIRED` times
+  :func:`required_torque`, reported as assumed); a voltage-driven rig (``Rig.drive = "voltage"``, the
   QUBE-Servo 2) is driven through its motor model (:class:`~furuta_pin.plant.drive.VoltageMotor`,
   back-EMF, the amplifier's voltage limit) and the controller's torque becomes a voltage
   (:class:`~furuta_pin.controllers.voltage_drive.VoltageCommand`);
@@ -21,8 +22,9 @@ Every decision is in :meth:`RunResult.summary` (the ``--json`` object) and in th
 All the facts a model declares are read through one accessor,
 :func:`furuta_pin.model.declared.declared`.
 
-"Balanced" means ``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below 0.05 rad
-over the last 2 s of the run.
+"Balanced" means ``|theta_pend - p*(theta_arm)|`` wrapped to ``[-pi, pi)`` stays below 0.05 rad
+over the last 2 s of the run, ``p*`` the pendulum angle of the highest centre of mass at that arm
+angle (:func:`upright_angle`: zero on a level base, moving with the arm on a tilted mount).
 """
 
 from __future__ import annotations
@@ -54,6 +56,7 @@ from furuta_pin.sim.log import SimLog
 from furuta_pin.sim.simulator import Plant, SimConfig, Simulator
 
 __all__ = [
+    "ASSUMED_REQUIRED",
     "BALANCE_TOL",
     "BALANCE_WINDOW",
     "DEFAULT_X0",
@@ -69,6 +72,7 @@ __all__ = [
     "required_torque",
     "run_scenario",
     "supervisor_of",
+    "upright_angle",
 ]
 
 logger = logging.getLogger(__name__)
@@ -78,6 +82,12 @@ BALANCE_TOL = 0.05  # [rad]
 BALANCE_WINDOW = 2.0  # [s]
 REQUIRED_NATURAL = 1.5  # [-] the refused torque limits are below this many natural torques
 REQUIRED_REACTION = 1.0 / 0.6  # [-] ... or below this many of the pendulum's largest reaction on the arm
+#: A torque-driven rig that declares no limit is run with this many times its required torque
+#: (:func:`required_torque`) as its limit, and the summary says so: a real actuator has one, and an
+#: unlimited swing-up pumps so hard on a long pendulum that it cannot shed the surplus (a 1.5 m,
+#: 0.3 kg pendulum on the textbook arm: peak 26 N m, never caught). 4 is inside the family's
+#: feasible range (4/3 to 20/3 times, tests/urdf_family.py), all of which catch.
+ASSUMED_REQUIRED = 4.0  # [-]
 
 
 @dataclass(frozen=True)
@@ -140,6 +150,9 @@ class Decisions:
         saturation: the simulator's limit on the command (N m, or V under voltage drive).
         compensation: the LuGre compensation is on.
         declared: the model's declared facts.
+        torque_limit_source: ``"rig"`` (declared, or none under voltage drive), ``"given"``
+            (``Scenario.saturation``) or ``"assumed"`` (none declared: :data:`ASSUMED_REQUIRED` times
+            :func:`required_torque`).
     """
 
     ts: float  # [s]
@@ -151,6 +164,7 @@ class Decisions:
     saturation: float  # [N m] or [V]
     compensation: bool
     declared: Declared
+    torque_limit_source: str = "rig"
 
 
 @dataclass
@@ -201,6 +215,7 @@ class RunResult:
             "saturation": None if math.isinf(self.config.saturation) else self.config.saturation,
             "saturation_unit": "V" if motor is not None else "N m",
             "torque_limit": None if math.isinf(limit) else limit,
+            "torque_limit_source": d.torque_limit_source if d is not None else "given",
             "drive": d.drive if d is not None else "torque",
             "quantise": sc.quantise,
             "sensors": d.sensors if d is not None else ("encoders" if sc.quantise else "exact"),
@@ -233,11 +248,40 @@ def _report(controller: Controller) -> dict[str, object]:
     return {"controller_report": report()} if callable(report) else {}
 
 
-def balanced(log: SimLog, tol: float = BALANCE_TOL, window: float = BALANCE_WINDOW) -> bool:
-    """``|theta_pend|`` wrapped to ``[-pi, pi)`` stays below ``tol`` over the last ``window`` seconds."""
+def balanced(
+    log: SimLog, tol: float = BALANCE_TOL, window: float = BALANCE_WINDOW, model: FurutaModel | None = None
+) -> bool:
+    """``|theta_pend - p*(theta_arm)|`` wrapped to ``[-pi, pi)`` stays below ``tol`` over the last ``window`` s.
+
+    ``p*`` is :func:`upright_angle` of ``model`` (zero without a model, and on a level base).
+    """
     last = log.t >= log.t[-1] - window - 1e-12
-    e = (log.x[last, 1] + math.pi) % (2.0 * math.pi) - math.pi
+    up = 0.0 if model is None else upright_angle(model, log.x[last, 0])
+    e = (log.x[last, 1] - up + math.pi) % (2.0 * math.pi) - math.pi
     return bool(np.all(np.abs(e) < tol))
+
+
+def upright_angle(model: FurutaModel, theta_arm: np.ndarray) -> np.ndarray | float:
+    """The pendulum angle of the highest pendulum centre of mass at each arm angle [rad].
+
+    For any two-joint chain ``V(a, p) = A(a) cos p + B(a) sin p + C(a)`` (:mod:`controllers.lumped`),
+    so the top is ``p* = atan2(B, A)`` with ``A = (V(a, 0) - V(a, pi)) / 2`` and
+    ``B = V(a, pi/2) - (V(a, 0) + V(a, pi)) / 2``. On a level base ``V`` does not depend on ``a``
+    and ``p* = 0`` (the loader's zero); on a tilted mount the upright moves with the arm (a 10 deg
+    tilt: 0.14 rad at an arm angle of -1.38 rad), and so does the balance it is held in.
+    """
+
+    def terms(a: float) -> tuple[float, float]:
+        v0, v90, v180 = (model.potential_energy(np.array((a, p))) for p in (0.0, 0.5 * math.pi, math.pi))
+        return 0.5 * (v0 - v180), v90 - 0.5 * (v0 + v180)
+
+    a0, b0 = terms(0.0)
+    a1, b1 = terms(0.5 * math.pi)
+    scale = abs(a0) or 1.0
+    if abs(a1 - a0) <= 1e-12 * scale and abs(b1 - b0) <= 1e-12 * scale:  # level: V independent of the arm
+        return 0.0
+    arms = np.asarray(theta_arm, dtype=float)
+    return np.array([math.atan2(*reversed(terms(float(a)))) for a in arms])
 
 
 def _breakaway(law: object) -> float:
@@ -294,10 +338,18 @@ def decide(sc: Scenario, model: FurutaModel) -> Decisions:
     if sc.drive not in ("rig", "torque"):
         raise SimulationError(f"Scenario field 'drive' must be 'rig' or 'torque', got {sc.drive!r}")
     voltage = sc.drive == "rig" and facts.motor is not None
+    limit_source = "rig"
     if sc.saturation == "rig":
         limit = facts.torque_limit
+        if math.isinf(limit) and facts.motor is None:  # none declared: assume one, and say so
+            stick = (
+                _breakaway(facts.arm_friction) if facts.arm_friction is not None else facts.joint_friction[0]
+            )
+            need = required_torque(RigScales.of(model, ts, math.inf), stick if sc.friction else 0.0)
+            limit, limit_source = ASSUMED_REQUIRED * need, "assumed"
         sat = facts.motor.voltage_limit if voltage and facts.motor is not None else limit
     else:
+        limit_source = "given"
         limit = sat = float(sc.saturation)
         if voltage and facts.motor is not None:
             sat = min(facts.motor.voltage_limit, limit * facts.motor.r / facts.motor.km)
@@ -314,6 +366,7 @@ def decide(sc: Scenario, model: FurutaModel) -> Decisions:
         saturation=sat,
         compensation=compensation,
         declared=facts,
+        torque_limit_source=limit_source,
     )
 
 
@@ -480,7 +533,7 @@ def run_scenario(
         config,
         caught,
         t_catch,
-        balanced(log),
+        balanced(log, model=model),
         components=components,
         decisions=decisions,
     )
