@@ -398,12 +398,17 @@ def reference_headroom() -> float:
 
 
 def swing_limit(scales: RigScales) -> float:
-    """The torque limit [N m] a carried swing-up works under: the rig's, else the reference headroom's.
+    """The torque limit [N m] a carried swing-up works under: :func:`reference_headroom` natural torques.
 
-    A rig that declares no limit gets :func:`reference_headroom` natural torques: unclipped, the
-    carried (15.10) gains drive kasahara to 20 m1 g l1 and 8 N m (561 natural torques) and spin it.
+    The law is carried in the rig's units with its saturation: the textbook rig's limit in natural
+    torques, or the rig's own limit where that is lower (the run refuses a limit below the headroom,
+    :func:`headroom_refusal`). Unclipped, the carried (15.10) gains drive kasahara to 20 m1 g l1 and
+    8 N m (561 natural torques) and spin it. The carried law's catch depends on this clip chaotically
+    (kasahara's ``textbook`` clipped at 0.0862 N m, the run's assumed limit, is not caught in 15 s; at
+    the headroom's 0.0501 N m or at 0.0905 N m it is), so the clip is the law's, not the run's.
     """
-    return scales.torque_limit if scales.limited else reference_headroom() * scales.natural_torque
+    carried = reference_headroom() * scales.natural_torque
+    return min(scales.torque_limit, carried) if scales.limited else carried
 
 
 #: Where the carried laws' headroom comes from (the refusal's wording).
