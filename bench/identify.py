@@ -303,12 +303,13 @@ def quantisation_floor(log: Any, model: Any, counts: tuple[int, int]) -> float:
     return float(np.sqrt(rows.sum()))
 
 
-def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
+def seed_table(seeds: list[int], simulate: bool, only: list[str] | None = None) -> dict[str, Any]:
     """Every case of the tests plus the outside ones, per excitation seed: found, errors, floor ratios.
 
     Per seed: the floor ``F`` (the clean log's held-out ``R_after``) relative to the RMS
     command; per case the effects found against the planted ones, ``R_after / F``, the
     explained fraction ``(R_before - R_after) / (R_before - F)`` and the structure flag.
+    ``only`` restricts the cases (the clean twin, which sets ``F``, is always run).
     """
     from furuta_pin import get_rig, load_model
     from furuta_pin.identify.pipeline import IdentifyConfig, identify
@@ -322,6 +323,8 @@ def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
     for seed in seeds:
         rows: dict[str, Any] = {}
         for name in [*cases.CASES, *OUTSIDE]:
+            if only is not None and name != "clean" and name not in only:
+                continue
             log = _generate(name, seed)
             ident = identify(log, model, rig, IdentifyConfig(simulate=simulate))
             found = {a.effect.name: p for a, p in zip(ident.final.active, ident.final.params)}
@@ -395,7 +398,8 @@ def _print_seed_table(result: dict[str, Any]) -> None:
             for name, r in res["cases"].items()
             if name in OUTSIDE
         ]
-        print(table(["outside case", "traced --candidate", "R_after/F with it"], traced))
+        if traced:
+            print(table(["outside case", "traced --candidate", "R_after/F with it"], traced))
     print("summary per seed (targets: floor <= 0.1 %, in-library R_after/F <= 2, explained >= 0.95):")
     rows = []
     for seed, res in result.items():
@@ -412,8 +416,15 @@ def _print_seed_table(result: dict[str, Any]) -> None:
                 f"{worst[1]['ratio']:.3g} ({worst[0]})",
                 f"{low[0]:.3f} ({low[1]})",
                 sum(not v["found_ok"] for v in inside.values()),
-                ", ".join(k for k in OUTSIDE if res["cases"][k]["unexplained"]) or "-",
-                max(res["cases"][k].get("ratio_candidate", float("nan")) for k in OUTSIDE),
+                ", ".join(k for k in OUTSIDE if res["cases"].get(k, {}).get("unexplained")) or "-",
+                max(
+                    (
+                        res["cases"][k].get("ratio_candidate", float("nan"))
+                        for k in OUTSIDE
+                        if k in res["cases"]
+                    ),
+                    default=float("nan"),
+                ),
             ]
         )
     print(
@@ -556,6 +567,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="output JSON path")
     parser.add_argument("--no-sim", action="store_true", help="with --table --seeds: skip the simulations")
     parser.add_argument(
+        "--case",
+        default=None,
+        help="with --table --seeds: only these cases, comma-separated (clean always runs)",
+    )
+    parser.add_argument(
         "--steps", default=None, help="the step-by-step measurement against the reference, for these seeds"
     )
     parser.add_argument(
@@ -598,8 +614,19 @@ def main(argv: list[str] | None = None) -> int:
         ]
         print(table(["seed", "method", "floor (clean)", "coulomb_arm", "lugre_arm"], rows))
         return _written(args.json or RESULTS / "identify_steps.json", steps)
+    only = None if args.case is None else [c.strip() for c in args.case.split(",")]
+    if only is not None:
+        sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+        import test_identify_effects as cases
+
+        unknown = sorted(set(only) - {*cases.CASES, *OUTSIDE})
+        if unknown or not (args.table and args.seeds is not None):
+            expected = ", ".join([*cases.CASES, *OUTSIDE])
+            what = f"unknown case(s) {', '.join(unknown)}" if unknown else "it needs --table --seeds"
+            print(f"error: --case: {what}; expected comma-separated names among {expected}", file=sys.stderr)
+            return 2
     if args.seeds is not None and args.table:
-        result = seed_table(seeds, simulate=not args.no_sim)
+        result = seed_table(seeds, simulate=not args.no_sim, only=only)
         _print_seed_table(result)
         return _written(args.json or RESULTS / "identify_seed_table.json", result)
     if args.seeds is not None:

@@ -41,7 +41,14 @@ import scipy.linalg
 from furuta_pin.identify.momentum import N_STANDARD, MomentumRegressor
 from furuta_pin.model.dynamics import FurutaModel
 
-__all__ = ["STANDARD_NAMES", "BaseParameters", "base_parameters", "coefficients", "standard_from_base"]
+__all__ = [
+    "STANDARD_NAMES",
+    "BaseParameters",
+    "base_parameters",
+    "coefficients",
+    "represent",
+    "standard_from_base",
+]
 
 logger = logging.getLogger(__name__)
 
@@ -198,3 +205,29 @@ def standard_from_base(bp: BaseParameters, beta: np.ndarray, pi_nominal: np.ndar
     delta = np.linalg.lstsq(bp.G, np.asarray(beta) - bp.G @ pi_nominal, rcond=None)[0]
     out: np.ndarray = pi_nominal + delta
     return out
+
+
+def represent(
+    bp: BaseParameters, model: FurutaModel, other: FurutaModel, n: int = 200, seed: int = 1
+) -> tuple[np.ndarray, float]:
+    """The base parameters of ``model``'s structure that give ``other``'s joint torques, and the misfit.
+
+    Least squares of ``Y_model[:, b] beta = Y_other pi_other`` over ``n`` random states. The
+    misfit (relative residual) is zero to rounding when ``other`` differs from ``model`` by link
+    inertias only, or by a pendulum moved along its own joint axis (an arm-length change: the
+    pendulum's first moment along that axis absorbs it); it is how a synthetic log's *true*
+    parameters are put through the fitted equation (``bench/floor.py``).
+
+    Returns:
+        ``(beta, misfit)``: the base parameters (nb,) and ``|Y beta - y| / |y|`` [-].
+    """
+    rng = np.random.default_rng(seed)
+    pi_other = other.inertial_parameters()
+    rows, rhs = [], []
+    for _ in range(n):
+        q, v, a = rng.uniform(-np.pi, np.pi, 2), 3.0 * rng.normal(size=2), 20.0 * rng.normal(size=2)
+        rows.append(model.regressor(q, v, a)[:, bp.index])
+        rhs.append(other.regressor(q, v, a) @ pi_other)
+    A, y = np.vstack(rows), np.concatenate(rhs)
+    beta: np.ndarray = np.linalg.lstsq(A, y, rcond=None)[0]
+    return beta, float(np.linalg.norm(A @ beta - y) / np.linalg.norm(y))

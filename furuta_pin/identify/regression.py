@@ -43,6 +43,7 @@ seeds 0 to 5 (docs/identification.md, "Accuracy at the floor").
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -75,6 +76,9 @@ class RegressionConfig:
             result (the same filter inside a segment; at its ends the start-up transient is
             set by the smooth sum, not by one noisy interval); False filters the series
             directly, the earlier form, kept so that ``bench/identify.py --steps`` can measure it.
+        settle: weight out the intervals near each recording's ends whose rates the angle
+            smoother's padding reaches (:attr:`Prepared.settled`); False keeps them, the earlier
+            form, kept so that ``bench/floor.py`` can measure it.
     """
 
     cutoff: float = 2.5  # [Hz]
@@ -85,6 +89,7 @@ class RegressionConfig:
     edge: float | None = None  # [s]
     holdout: float = 0.3  # [-]
     integrated: bool = True
+    settle: bool = True
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.cutoff) and self.cutoff > 0):
@@ -118,6 +123,19 @@ def _smooth(q: np.ndarray, ts: float, cutoff: float, order: int) -> np.ndarray:
     sos = signal.butter(order, wc, fs=fs, output="sos")
     out: np.ndarray = signal.sosfiltfilt(sos, q, axis=0)
     return out
+
+
+SETTLE_PERIODS = 1.0  # [1 / smooth_cutoff] reach of the angle smoother's end transient, in its periods
+
+
+def settle_intervals(config: RegressionConfig, ts: float) -> int:
+    """Intervals at each recording end whose rates the smoother's padding and the end stencils reach [-].
+
+    :data:`SETTLE_PERIODS` periods of the angle smoother's corner, plus the 5-point stencil's
+    two samples.
+    """
+    wc = min(config.smooth_cutoff, 0.4 / ts)
+    return int(math.ceil(SETTLE_PERIODS / (wc * ts))) + 2
 
 
 def filter_sos(config: RegressionConfig, ts: float) -> np.ndarray:
@@ -175,6 +193,31 @@ class Prepared:
         return out
 
     @cached_property
+    def settled(self) -> np.ndarray:
+        """Weight 1 of each interval whose rates are settled, 0 near a recording's ends, (n,) [-].
+
+        The angle smoother's zero-phase padding and the rates' one-sided end stencils are
+        not the motion: on a clean log, with the *exact* angles, the balance of the first
+        five intervals is off by up to 0.06 N m (against 4e-3 N m rms elsewhere, before
+        ``F``), and ``F`` carries that impulse past the ``edge`` into the training rows
+        (docs/identification.md, "The clean floor, step by step"). The first and last
+        :func:`settle_intervals` intervals of every recording (a log, or a run of equal
+        ``segment`` labels) are therefore no equation: every filtered series is weighted by
+        this mask before ``F``, so they enter no row whatever the parameters.
+        """
+        w = np.ones(self.n)
+        if not self.config.settle:
+            return w
+        s = settle_intervals(self.config, self.ts)
+        seg = self.log.segment
+        starts = [0] if seg is None else [0, *(np.flatnonzero(np.diff(seg) != 0) + 1).tolist()]
+        stops = [*starts[1:], self.log.n]
+        for a, b in zip(starts, stops):  # samples [a, b): intervals a .. b - 2 lie inside the recording
+            w[a : min(a + s, self.n)] = 0.0
+            w[max(b - 1 - s, a) : min(b - 1, self.n)] = 0.0
+        return w
+
+    @cached_property
     def sos(self) -> np.ndarray:
         """The residual filter ``F`` as second-order sections (designed once)."""
         return filter_sos(self.config, self.ts)
@@ -208,10 +251,17 @@ class Prepared:
     def filtered(self, x: np.ndarray, segment: str) -> np.ndarray:
         """``F`` applied to the interval series ``x`` (n, ...) on one segment, edges dropped."""
         sl = self.segment_slices()[0 if segment == "train" else 1]
-        return self.filter_piece(np.asarray(x, dtype=float)[sl])
+        return self.filter_piece(np.asarray(x, dtype=float)[sl], sl.start)
 
-    def filter_piece(self, seg: np.ndarray) -> np.ndarray:
-        """``F`` on the intervals of one continuous piece (m, ...), its ``edge`` seconds dropped at both ends."""
+    def filter_piece(self, seg: np.ndarray, start: int | None = None) -> np.ndarray:
+        """``F`` on the intervals of one continuous piece (m, ...), its ``edge`` seconds dropped at both ends.
+
+        ``start`` is the piece's first interval in the log: the intervals near a recording's
+        ends (:attr:`settled`) are then weighted out before ``F``; None filters ``seg`` as given.
+        """
+        if start is not None:
+            w = self.settled[start : start + seg.shape[0]]
+            seg = seg * w.reshape((-1,) + (1,) * (seg.ndim - 1))
         # F commutes with the difference: filter the running sum (an impulse, smooth) and difference it,
         # so that the filter's start-up transient is set by the smooth sum, not by a noisy first interval
         if self.config.integrated:

@@ -223,7 +223,7 @@ class SegmentedPrepared(Prepared):
         x = np.asarray(x, dtype=float)
         out = []
         for a, b in self._parts(segment):
-            out.append(self.filter_piece(x[a:b]))
+            out.append(self.filter_piece(x[a:b], a))
         return np.concatenate(out, axis=0)
 
     def window_starts(self, length: int) -> np.ndarray:
