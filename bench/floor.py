@@ -18,6 +18,8 @@ Rows (held-out ``R = hypot(rms_arm, rms_pend)`` of the filtered residual [N m]):
   value over ``--draws`` draws), each encoder quantised alone;
 * the filter on each interval series instead of its running sum; 0.6 s and 1.5 s edges;
   the angle smoother at 80 Hz and 10 Hz;
+* angles made consistent with the encoder's cells (smoothed and clipped back into each
+  reading's count, alternately: information below one count, not adopted);
 * the white-quantisation estimate ``Q`` of ``bench/identify.py`` and the reference method
   (``bench/idref.py``) on the same log.
 
@@ -85,6 +87,20 @@ class _Case:
             Ab, _, y = self.fitter._rows([], None, None, seg)
             self.truth[seg] = y - Ab @ (beta_t - bp.nominal)
         self.fit = self.fitter.fit([])
+
+
+def _consistent(
+    q: np.ndarray, ts: float, delta: np.ndarray, cutoff: float = 15.0, rounds: int = 50
+) -> np.ndarray:
+    """Angles smoothed at ``cutoff`` and clipped back into each reading's cell, alternately (``rounds`` times)."""
+    from scipy import signal
+
+    sos = signal.butter(4, cutoff, fs=1.0 / ts, output="sos")
+    lo, hi = q - delta / 2, q + delta / 2
+    z = q.copy()
+    for _ in range(rounds):
+        z = np.clip(signal.sosfiltfilt(sos, z, axis=0), lo, hi)
+    return z
 
 
 def _log_with(log: Any, theta: np.ndarray, label: str) -> Any:
@@ -188,6 +204,12 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
         ("angle smoother at 10 Hz", replace(base, smooth_cutoff=10.0)),
     ):
         add(label, _Case(log, model, rig, reg, bp, beta_t, cfg))
+    # not adopted: angles made consistent with the encoder's cells (alternating projections)
+    deq = _consistent(quant, log.ts, delta)
+    add(
+        "cells-consistent angles (15 Hz, 50 projections; not adopted)",
+        _Case(_log_with(log, deq, "c"), model, rig, reg, bp, beta_t, base),
+    )
     ref = {
         "reference, 0.6 s edges": reference_fit(log, model, {}, RefConfig()).r_after,
         "reference, 1.5 s edges": reference_fit(log, model, {}, RefConfig(edge=1.5)).r_after,

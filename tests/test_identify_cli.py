@@ -181,7 +181,8 @@ def test_pooled_logs_never_filter_across_a_boundary(tmp_path: Path, good_csv: Pa
     """Two logs pooled: the filter acts on each segment's intervals alone and no kept interval spans the boundary.
 
     Reference: scipy's sosfiltfilt on the running sum of each segment's intervals separately, differenced,
-    edges dropped (the filter of :meth:`~furuta_pin.identify.regression.Prepared.filter_piece`).
+    edges dropped (the filter of :meth:`~furuta_pin.identify.regression.Prepared.filter_piece`), each
+    segment's first and last ``settle_intervals`` intervals weighted out (``Prepared.settled``).
     """
     from scipy import signal
 
@@ -202,7 +203,13 @@ def test_pooled_logs_never_filter_across_a_boundary(tmp_path: Path, good_csv: Pa
     x = np.random.default_rng(0).normal(size=(pooled.n - 1, 2))
     e = int(round(RegressionConfig().edge_seconds() / pooled.ts))
 
+    from furuta_pin.identify.regression import settle_intervals
+
+    s_end = settle_intervals(RegressionConfig(), pooled.ts)
+
     def piece(seg: np.ndarray) -> np.ndarray:
+        seg = seg.copy()
+        seg[:s_end] = seg[-s_end:] = 0.0  # each recording's unsettled ends
         total = np.vstack((np.zeros((1, 2)), np.cumsum(seg, axis=0)))
         return np.diff(signal.sosfiltfilt(prep.sos, total, axis=0), axis=0)[e:-e]
 

@@ -92,5 +92,7 @@ def test_settled_mask_covers_each_recording_end() -> None:
     assert s == math.ceil(1.0 / (25.0 * log.ts)) + 2
     zero = set(np.flatnonzero(prep.settled == 0).tolist())
     a, b = n // 2, n  # second recording: samples [a, b), intervals a .. b - 2
-    expected = set(range(s)) | set(range(a - 1 - s, a - 1)) | set(range(a, a + s)) | set(range(b - 1 - s, b - 1))
+    expected = (
+        set(range(s)) | set(range(a - 1 - s, a - 1)) | set(range(a, a + s)) | set(range(b - 1 - s, b - 1))
+    )
     assert zero == expected
