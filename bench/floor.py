@@ -145,57 +145,30 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
         }
         return case
 
-    tool = add("tool", _Case(log, model, rig, reg, bp, beta_t, base))
-    add(
-        "tool, recording ends not masked (before)",
-        _Case(log, model, rig, reg, bp, beta_t, replace(base, settle=False)),
-    )
-    add("exact angles", _Case(_log_with(log, exact, "exact"), model, rig, reg, bp, beta_t, base))
-    add(
-        "exact angles, ends not masked",
-        _Case(_log_with(log, exact, "exact"), model, rig, reg, bp, beta_t, replace(base, settle=False)),
-    )
+    def run(theta: np.ndarray, cfg: Any = base, phi: Any = None) -> _Case:
+        return _Case(_log_with(log, theta, "variant"), model, rig, reg, bp, beta_t, cfg, phi)
+
+    tool = add("tool", run(quant))
+    add("tool, recording ends not masked (before)", run(quant, replace(base, settle=False)))
+    add("exact angles", run(exact))
+    add("exact angles, ends not masked", run(exact, replace(base, settle=False)))
     # exact angles and exact rates: only the trapezoid balance's discretisation is left
     v = np.asarray(sim.x[:, 2:])
-    phi = interval_balance(reg.momentum(exact, v), reg.lagrangian_force(exact, v), log.ts)
     add(
         "exact angles and rates",
-        _Case(_log_with(log, exact, "exact"), model, rig, reg, bp, beta_t, base, phi),
+        run(exact, phi=interval_balance(reg.momentum(exact, v), reg.lagrangian_force(exact, v), log.ts)),
     )
     rng = np.random.default_rng(7)
     white = []
     for _ in range(draws):
-        w = rng.uniform(-0.5, 0.5, exact.shape) * delta
-        c = _Case(_log_with(log, exact + w, "white"), model, rig, reg, bp, beta_t, base)
+        c = run(exact + rng.uniform(-0.5, 0.5, exact.shape) * delta)
         white.append([_R(c.truth["train"]), _R(c.truth["holdout"]), c.fit.combined_holdout()])
     wm = np.sqrt(np.mean(np.square(white), axis=0))
     rows[f"white reading errors of one count (rms over {draws} draws)"] = dict(
         zip(("truth_train", "truth_holdout", "fit_holdout"), map(float, wm))
     )
-    add(
-        "arm encoder quantised only",
-        _Case(
-            _log_with(log, np.column_stack((quant[:, 0], exact[:, 1])), "a"),
-            model,
-            rig,
-            reg,
-            bp,
-            beta_t,
-            base,
-        ),
-    )
-    add(
-        "pendulum encoder quantised only",
-        _Case(
-            _log_with(log, np.column_stack((exact[:, 0], quant[:, 1])), "p"),
-            model,
-            rig,
-            reg,
-            bp,
-            beta_t,
-            base,
-        ),
-    )
+    add("arm encoder quantised only", run(np.column_stack((quant[:, 0], exact[:, 1]))))
+    add("pendulum encoder quantised only", run(np.column_stack((exact[:, 0], quant[:, 1]))))
     for label, cfg in (
         ("F on each interval series, not its running sum", replace(base, integrated=False)),
         ("0.6 s edges", replace(base, edge=0.6)),
@@ -203,12 +176,10 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
         ("angle smoother at 80 Hz", replace(base, smooth_cutoff=80.0)),
         ("angle smoother at 10 Hz", replace(base, smooth_cutoff=10.0)),
     ):
-        add(label, _Case(log, model, rig, reg, bp, beta_t, cfg))
+        add(label, run(quant, cfg))
     # not adopted: angles made consistent with the encoder's cells (alternating projections)
-    deq = _consistent(quant, log.ts, delta)
     add(
-        "cells-consistent angles (15 Hz, 50 projections; not adopted)",
-        _Case(_log_with(log, deq, "c"), model, rig, reg, bp, beta_t, base),
+        "cells-consistent angles (15 Hz, 50 projections; not adopted)", run(_consistent(quant, log.ts, delta))
     )
     ref = {
         "reference, 0.6 s edges": reference_fit(log, model, {}, RefConfig()).r_after,
