@@ -14,6 +14,7 @@ Rows (held-out ``R = hypot(rms_arm, rms_pend)`` of the filtered residual [N m]):
 * the tool; the tool without the recording-end mask (``RegressionConfig(settle=False)``);
 * the same log with the simulator's exact angles (no quantisation) and with the exact
   angles *and* rates (only the trapezoid balance's discretisation left);
+* the held torque shifted by half a sample (the reference's step 4), with exact and quantised angles;
 * white uniform reading errors of one count in place of the quantisation (the expected
   value over ``--draws`` draws), each encoder quantised alone;
 * the filter on each interval series instead of its running sum; 0.6 s and 1.5 s edges;
@@ -71,7 +72,16 @@ class _Case:
     """One log through the tool's regression: the truth's and the fit's residuals."""
 
     def __init__(
-        self, log: Any, model: Any, rig: Any, reg: Any, bp: Any, beta_t: np.ndarray, cfg: Any, phi: Any = None
+        self,
+        log: Any,
+        model: Any,
+        rig: Any,
+        reg: Any,
+        bp: Any,
+        beta_t: np.ndarray,
+        cfg: Any,
+        phi: Any = None,
+        tau: Any = None,
     ) -> None:
         from furuta_pin.identify.effects import EffectContext
         from furuta_pin.identify.fit import Fitter
@@ -80,6 +90,8 @@ class _Case:
         self.prep = prepare(log, reg, cfg)
         if phi is not None:  # the interval regressor of other states (the exact rates)
             self.prep.phi = phi
+        if tau is not None:  # another torque per interval (a half-sample shift)
+            self.prep.tau = tau
         self.ctx = EffectContext(self.prep, bp, reg, model, rig, self.prep.phi[:, :, bp.index])
         self.fitter = Fitter(self.ctx)
         self.truth = {}
@@ -145,8 +157,8 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
         }
         return case
 
-    def run(theta: np.ndarray, cfg: Any = base, phi: Any = None) -> _Case:
-        return _Case(_log_with(log, theta, "variant"), model, rig, reg, bp, beta_t, cfg, phi)
+    def run(theta: np.ndarray, cfg: Any = base, phi: Any = None, tau: Any = None) -> _Case:
+        return _Case(_log_with(log, theta, "variant"), model, rig, reg, bp, beta_t, cfg, phi, tau)
 
     tool = add("tool", run(quant))
     add("tool, recording ends not masked (before)", run(quant, replace(base, settle=False)))
@@ -154,10 +166,13 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
     add("exact angles, ends not masked", run(exact, replace(base, settle=False)))
     # exact angles and exact rates: only the trapezoid balance's discretisation is left
     v = np.asarray(sim.x[:, 2:])
-    add(
-        "exact angles and rates",
-        run(exact, phi=interval_balance(reg.momentum(exact, v), reg.lagrangian_force(exact, v), log.ts)),
-    )
+    phi_exact = interval_balance(reg.momentum(exact, v), reg.lagrangian_force(exact, v), log.ts)
+    add("exact angles and rates", run(exact, phi=phi_exact))
+    # the held torque shifted by half a sample (the mean of the holds before and after t_k): the
+    # reference's step 4, which the interval balance does not need
+    shifted = 0.5 * (log.tau[:-1] + np.concatenate(([log.tau[0]], log.tau[:-2])))
+    add("exact angles and rates, torque shifted by half a sample", run(exact, phi=phi_exact, tau=shifted))
+    add("torque shifted by half a sample", run(quant, tau=shifted))
     rng = np.random.default_rng(7)
     white = []
     for _ in range(draws):
