@@ -8,7 +8,6 @@ below. docs/identification.md, "The clean floor, step by step", has the measurem
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -69,7 +68,7 @@ def test_fit_on_clean_log_close_to_truth(seed3: SyntheticSpec) -> None:
     """On the quantised clean log the fit's held-out ``R`` is within 25 % of the truth's (1.52x before the mask).
 
     The truth's held-out ``R`` is the floor of the equation itself (the arm encoder's
-    quantisation through ``F``, 2.3e-5 N m here): within [1, 2] times the white-quantisation
+    quantisation through ``F``, 2.2e-5 N m here): within [1, 2] times the white-quantisation
     estimate ``Q`` of one count through the filter (1.72e-5 N m on this log).
     """
     train, hold, fit = _floor(seed3, RegressionConfig())
@@ -89,7 +88,7 @@ def test_settled_mask_covers_each_recording_end() -> None:
     cfg = RegressionConfig(holdout=0.5)
     prep = prepare(two, MomentumRegressor(load_model(RIG)), cfg)
     s = settle_intervals(cfg, log.ts)
-    assert s == math.ceil(1.0 / (25.0 * log.ts)) + 2
+    assert s == 10  # one period of the 25 Hz smoother at 200 Hz (8 intervals) and the stencil's 2
     zero = set(np.flatnonzero(prep.settled == 0).tolist())
     a, b = n // 2, n  # second recording: samples [a, b), intervals a .. b - 2
     expected = (

@@ -27,7 +27,9 @@ exact zero-order hold of the input):
    with the *same* zero-phase low-pass ``F`` (4th-order Butterworth at ``cutoff``,
    2.5 Hz), separately on the training and the held-out segment, and drop ``edge``
    seconds at the ends of each segment. ``F`` runs on the running sum of the series,
-   and the result is differenced (:meth:`Prepared.filtered`).
+   and the result is differenced (:meth:`Prepared.filtered`). The intervals within
+   the angle smoother's reach of a recording's ends are weighted out first
+   (:attr:`Prepared.settled`): their rates are the smoother's padding, not the motion.
 
 The torque residual (N m, per joint) is
 
@@ -136,7 +138,7 @@ def settle_intervals(config: RegressionConfig, ts: float) -> int:
     two samples.
     """
     wc = min(config.smooth_cutoff, 0.4 / ts)
-    return int(math.ceil(SETTLE_PERIODS / (wc * ts))) + 2
+    return int(math.ceil(SETTLE_PERIODS / (wc * ts) - 1e-9)) + 2  # 1 / (25 Hz * 5 ms) is 8, not 8 + 2e-15
 
 
 def filter_sos(config: RegressionConfig, ts: float) -> np.ndarray:
