@@ -111,6 +111,7 @@ SMALLER = {
         "--duration",
         "1",
     ],
+    "python bench/floor.py": ["--seeds", "0", "--draws", "1"],
 }
 SIM_DURATION = "0.3"  # [s]
 
