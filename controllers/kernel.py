@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from furuta_pin.errors import ControllerError
-from furuta_pin.jit import has_numba, njit
+from furuta_pin.jit import has_numba, njit, numba_module
 
 __all__ = [
     "MEM_ARM_TARGET",
@@ -154,9 +154,7 @@ def compile_composed(fn: Callable[..., float]) -> Callable[..., float]:
     """A law composed of other kernels' laws (a closure), compiled by numba when installed (uncached)."""
     if not has_numba():
         return fn
-    import numba
-
-    compiled: Callable[..., float] = numba.njit(fn)
+    compiled: Callable[..., float] = numba_module().njit(fn)
     return compiled
 
 

@@ -93,6 +93,15 @@ def test_montecarlo_and_roa_write_their_tables(tmp_path, capsys):
         ),
         (["success", "--workers", "0"], r"--workers must be"),
         (["success", "--model", "/nonexistent/dir"], r"no such file"),
+        (
+            ["success", "--backend", "dask", "--address", "tcp://127.0.0.1:1"],
+            r"^error: --address: dask scheduler address 'tcp://127\.0\.0\.1:1': no scheduler reached within 3 s "
+            r"\(.*\); expected tcp://HOST:PORT of a running dask scheduler",
+        ),
+        (
+            ["success", "--backend", "dask", "--address", "no port here"],
+            r"^error: --address: dask scheduler address 'no port here'.*expected tcp://HOST:PORT",
+        ),
         (["bogus"], r"invalid choice"),
     ],
 )
@@ -102,3 +111,58 @@ def test_bad_input_is_one_error_line_and_exit_2(tmp_path, capsys, argv, pattern)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and err[0].startswith("error:") and re.search(pattern, err[0]), err
+
+
+def test_outputs_follow_the_overwrite_rule(tmp_path, capsys):
+    """A named --out refuses an existing table without --overwrite (one line, file untouched); an input is never an output.
+
+    The default scratch folder ``./furuta_sweep/`` is replaced (named by no one); ``--overwrite`` replaces
+    the table with the same one (the sweep is deterministic).
+    """
+    out = tmp_path / "named"
+    argv = ["success", "--backend", "serial", "--no-progress", "--theta", "3.0:3.3:2", "--rate", "0:0:1"]
+    argv += ["--duration", "0.3"]
+    assert main([*argv, "--out", str(out)]) == 0
+    capsys.readouterr()
+    first = (out / "success.csv").read_bytes()
+    (out / "success.csv").write_bytes(b"mine\n")  # a file the user cares about
+    assert main([*argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --out") and "success.csv exists" in err[0]
+    assert "--overwrite" in err[0]
+    assert (out / "success.csv").read_bytes() == b"mine\n"
+    assert main([*argv, "--out", str(out), "--overwrite"]) == 0
+    assert (out / "success.csv").read_bytes() == first
+    # an input named like an output, in the output folder: refused even with --overwrite
+    model = tmp_path / "m"
+    model.mkdir()
+    from furuta_pin.description.urdf import preset_urdf_path
+
+    urdf = model / "success.csv"
+    urdf.write_bytes(preset_urdf_path("hernandez_guzman").read_bytes())
+    before = urdf.read_bytes()
+    code = main([*argv, "--model", str(urdf), "--ts", "0.01", "--out", str(model), "--overwrite"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "would overwrite the input file" in err[0], err
+    assert urdf.read_bytes() == before
+
+
+def test_default_scratch_folder_is_replaced(tmp_path, monkeypatch, capsys):
+    """Without --out the sweep writes ./furuta_sweep/ and replaces it on the next run (the latest sweep)."""
+    monkeypatch.chdir(tmp_path)
+    argv = [
+        "roa",
+        "--backend",
+        "serial",
+        "--no-progress",
+        "--coarse",
+        "0.4",
+        "--upper",
+        "0.5",
+        "--tol",
+        "0.2",
+    ]
+    argv += ["--duration", "0.5"]
+    assert main(argv) == 0 and main(argv) == 0
+    rows = _rows(tmp_path / "furuta_sweep" / "roa.csv")
+    assert [float(r["theta_star_rad"]) for r in rows][0] == pytest.approx(0.4)

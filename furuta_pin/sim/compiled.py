@@ -75,6 +75,7 @@ from furuta_pin.controllers.lumped import (
     mass_and_gravity,
 )
 from furuta_pin.errors import ControllerError, SimulationError
+from furuta_pin.jit import compiled, numba_module
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.plant.base import (
     COMPONENT_DAMPING,
@@ -134,7 +135,7 @@ _STATUS_TEXT = {
 }
 
 if has_numba():
-    import numba as _nb
+    _nb = numba_module()  # numba, taught to type the package's lazy kernels
 
 
 # ------------------------------------------------------------------ coefficients
@@ -729,7 +730,7 @@ def run_one(
     mem = np.ascontiguousarray(memory, dtype=float).copy()
     fast = plant.fast
     status = _compiled_run_one()(
-        fast._c, fast._level, kernel.law, kernel.params, mem, plant._codes, plant._P, plant._zo,
+        fast._c, fast._level, compiled(kernel.law), kernel.params, mem, plant._codes, plant._P, plant._zo,
         plant._actuator, np.ascontiguousarray(s0, dtype=float), float(ts), n, int(n_sub), float(saturation),
         int(delay), np.ascontiguousarray(sensing, dtype=float), rec["x"], rec["x_meas"], rec["u"],
         rec["u_cmd"], rec["mode"], rec["peak"], rec["error"],
@@ -1124,7 +1125,7 @@ def rollout(
     lim = float(saturation)
     if fast.backend == "numba":
         _compiled_rollout()(
-            fast._c, fast._level, kernel.law, kernel.params, X0, float(ts), n, m, lim, every,
+            fast._c, fast._level, compiled(kernel.law), kernel.params, X0, float(ts), n, m, lim, every,
             traj, U, CMD, MODE, MEM, status, X_err, t_err,
         )  # fmt: skip
         backend = "numba"

@@ -62,13 +62,17 @@ from furuta_pin.sim.simulator import DIVERGED, Plant, SimConfig, Simulator
 
 __all__ = [
     "JOBLIB_FLOOR",
+    "ADDRESS_FORM",
+    "CONNECT_TIMEOUT",
     "PERTURBABLE",
     "SCHEDULERS",
     "TASKS_PER_WORKER",
     "MonteCarloResult",
     "RoAResult",
+    "SchedulerUnreachableError",
     "SuccessMap",
     "TaskError",
+    "check_scheduler",
     "draw_rigs",
     "is_balanced",
     "kernel_ok",
@@ -190,6 +194,62 @@ def _one_numba_thread(pin: bool) -> Iterator[None]:
         numba.set_num_threads(before)
 
 
+#: How long a sweep waits for the dask scheduler at an address before it gives up [s] (distributed's
+#: own default, 30 s, spent retrying a refused connection, looks like a hang).
+CONNECT_TIMEOUT = 3.0  # [s]
+
+#: The form of a scheduler address, for the message of one that cannot be reached.
+ADDRESS_FORM = "tcp://HOST:PORT of a running dask scheduler (e.g. tcp://127.0.0.1:8786)"
+
+
+class SchedulerUnreachableError(SimulationError):
+    """The scheduler at the given address cannot be reached (a bad address rather than a failed run)."""
+
+
+def _connect(client_class: Any, address: str | None) -> Any:
+    """A dask client of the scheduler at ``address``, within :data:`CONNECT_TIMEOUT`.
+
+    Raises:
+        SchedulerUnreachableError: no scheduler answers there in time, or the address is malformed; one
+            line naming the address and the expected form.
+    """
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)  # distributed logs each retry and the traceback of the last one
+    try:
+        return client_class(address, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if len(reason) > 160:
+            reason = reason[:157] + "..."
+        raise SchedulerUnreachableError(
+            f"dask scheduler address {address!r}: no scheduler reached within {CONNECT_TIMEOUT:g} s "
+            f"({reason}); expected {ADDRESS_FORM}"
+        ) from None
+    finally:
+        quiet.setLevel(level)
+
+
+def check_scheduler(scheduler: Scheduler, address: str | None) -> None:
+    """Connect to the dask scheduler at ``address`` and disconnect: a bad address fails before any work.
+
+    Nothing to check for another scheduler or without an address (a local cluster is started).
+
+    Raises:
+        SchedulerUnreachableError: see :func:`_connect`.
+        SimulationError: dask.distributed is not installed.
+    """
+    if scheduler != "dask" or address is None:
+        return
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SimulationError(
+            "scheduler 'dask' needs dask.distributed: pip install 'furuta_pin[dask]'"
+        ) from None
+    _connect(Client, address).close()
+
+
 @contextlib.contextmanager
 def executor(scheduler: Scheduler, n_jobs: int = 2, address: str | None = None) -> Iterator[int]:
     """The joblib backend of ``scheduler`` for the block; yields the number of workers.
@@ -229,7 +289,8 @@ def executor(scheduler: Scheduler, n_jobs: int = 2, address: str | None = None) 
                 dashboard_address=None,
             )
         try:
-            with Client(address if cluster is None else cluster) as client:  # type: ignore[no-untyped-call]  # distributed is untyped
+            client = Client(cluster) if cluster is not None else _connect(Client, address)  # type: ignore[no-untyped-call]  # distributed is untyped
+            with client:
                 workers = max(1, sum(client.nthreads().values()))
                 with joblib.parallel_config(backend="dask", n_jobs=-1):
                     yield workers

@@ -36,8 +36,11 @@ from furuta_pin.cli import (
     EXIT_USAGE,
     Parser,
     UsageError,
+    add_overwrite,
     attach_values,
     floats,
+    given_flags,
+    guard_paths,
     writable_folder,
 )
 from furuta_pin.errors import FurutaError
@@ -94,7 +97,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--address", default=None, help="dask or ray scheduler address (default: start a local one)"
     )
-    p.add_argument("--out", default="furuta_sweep", help="output folder (default ./furuta_sweep/)")
+    p.add_argument(
+        "--out",
+        default="furuta_sweep",
+        help="output folder (default ./furuta_sweep/, replaced; a named folder's files need --overwrite)",
+    )
+    add_overwrite(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p
@@ -183,6 +191,31 @@ def _positive(args: argparse.Namespace) -> None:
             raise UsageError(f"--{name} must be a whole number >= 1, got {getattr(args, name)}")
 
 
+def _inputs(args: argparse.Namespace) -> list[Path]:
+    """The files the sweep reads: the ``--model`` URDF, or every file of a ``--model`` folder."""
+    if args.model is None:
+        return []
+    path = Path(args.model)
+    if path.is_dir():
+        return sorted(p for p in path.iterdir() if p.is_file())
+    return [path] if path.is_file() else []
+
+
+def _guard_outputs(args: argparse.Namespace, argv: list[str]) -> None:
+    """The outputs follow the rule of every command (:mod:`furuta_pin.files`), checked before any work.
+
+    The default scratch folder ``./furuta_sweep/``, named by no one, holds the latest sweep and is
+    replaced; in a folder the user names an existing ``<kind>.csv`` or ``<kind>.png`` is refused
+    without ``--overwrite``, and an output is never an input.
+    """
+    named = "--out" in given_flags(argv)
+    guard_paths(
+        inputs=_inputs(args),
+        output_dirs={"--out": (args.out, (f"{args.kind}.csv", f"{args.kind}.png"))},
+        overwrite=args.overwrite or not named,
+    )
+
+
 def _figure(kind: str, path: Path, data: dict[str, Any]) -> None:
     import matplotlib
 
@@ -240,11 +273,7 @@ def _write_csv(path: Path, header: list[str], rows: list[list[object]]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run one sweep; see the module docstring. Returns the exit status."""
-    from furuta_pin.controllers.registry import REGISTRY, make_controller
-    from furuta_pin.model.dynamics import load_model
-    from furuta_pin.plant.sensors import SensorConfig
     from furuta_pin.sim import sweeps
-    from furuta_pin.sim.simulator import SimConfig
 
     argv = attach_values(
         list(sys.argv[1:] if argv is None else argv), ["--theta", "--rate", "--x0", "--upper"]
@@ -252,8 +281,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         _positive(args)
+        _guard_outputs(args, argv)
         if args.address is not None and args.backend not in ("dask", "ray"):
             raise UsageError(f"--address needs --backend dask or ray, got --backend {args.backend}")
+        sweeps.check_scheduler(args.backend, args.address)  # an unreachable scheduler fails before any work
+        from furuta_pin.controllers.registry import REGISTRY, make_controller
+        from furuta_pin.model.dynamics import load_model
+        from furuta_pin.plant.sensors import SensorConfig
+        from furuta_pin.sim.simulator import SimConfig
+
         saved_draws = None
         if args.model is not None and args.kind == "montecarlo":
             saved_draws, model = _saved_model_draws(args)
@@ -327,11 +363,17 @@ def main(argv: list[str] | None = None) -> int:
                 run = lambda: sweeps.monte_carlo(  # noqa: E731
                     rig, factory, rel, args.samples, x0, config, sensors, args.seed, **kw
                 )
+    except sweeps.SchedulerUnreachableError as exc:
+        print(f"error: --address: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except (UsageError, FurutaError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     try:
         result = run()
+    except sweeps.SchedulerUnreachableError as exc:  # the --address given: bad input, not a failed sweep
+        print(f"error: --address: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except FurutaError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_RUN
