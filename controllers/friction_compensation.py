@@ -29,7 +29,13 @@ import numpy as np
 
 from furuta_pin.controllers.base import Controller, Wrapper, innermost
 from furuta_pin.controllers.kernel import Kernel, compile_composed, kernel_of, njit, wrap_kernel
-from furuta_pin.controllers.velocity_observer import ObserverConfig, StateObserver
+from furuta_pin.controllers.velocity_observer import (
+    LiveKernel,
+    ObserverConfig,
+    StateObserver,
+    observed_compensation_law,
+    observer_kernel,
+)
 from furuta_pin.errors import ControllerError
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.plant.friction import LuGreParams, friction_params, friction_z_step
@@ -135,6 +141,7 @@ class FrictionCompensated(Wrapper):
         self.z = 0.0
         self.estimate = 0.0
         self._u = 0.0
+        self._live = False
 
     @classmethod
     def with_observer(
@@ -165,6 +172,7 @@ class FrictionCompensated(Wrapper):
         self.z = 0.0
         self.estimate = 0.0
         self._u = 0.0
+        self._live: LiveKernel | None | bool = False  # the observer's kernel, built at the first call
         if self.observer is not None:
             self.observer.reset()
 
@@ -185,10 +193,13 @@ class FrictionCompensated(Wrapper):
     def kernel(self) -> Kernel | None:
         """The compensation on the measured rate as one kernel around the inner one (:func:`compensated_law`).
 
-        ``None`` with an :attr:`observer` (the extended Kalman filter runs per sample) or without an
-        inner kernel.
+        With an :attr:`observer`, the observer's update and the compensation at its estimate around the
+        inner kernel (:func:`~furuta_pin.controllers.velocity_observer.observed_compensation_law`).
+        ``None`` without an inner kernel (or on the observer's Pinocchio path).
         """
-        inner = None if self.observer is not None else kernel_of(self.inner)
+        if self.observer is not None:
+            return self._observer_kernel(self.observer)
+        inner = kernel_of(self.inner)
         if inner is None:
             return None
 
@@ -198,11 +209,25 @@ class FrictionCompensated(Wrapper):
         extra = np.array((self.z, self.estimate))
         return wrap_kernel(inner, compensated_law(inner.law), self._settings, extra, restore, self.name)
 
+    def _observer_kernel(self, observer: StateObserver) -> Kernel | None:
+        def restore(tail: np.ndarray) -> None:
+            self._u, self.z, self.estimate = float(tail[0]), float(tail[1]), float(tail[2])
+
+        tail = np.array((self._u, self.z, self.estimate))
+        return observer_kernel(
+            observer, self.inner, observed_compensation_law, self.gain, tail, restore, self.name
+        )
+
     def __call__(self, t: float, x: np.ndarray) -> float:
         """Inner torque plus the friction estimate [N m]."""
         if self.observer is None:
             u = float(self.inner(t, x))
             return u + self.gain * self.observe(float(x[2]))
+        if self._live is False:  # the class runs the kernel the compiled loop runs (one law)
+            kern = self._observer_kernel(self.observer)
+            self._live = LiveKernel(kern) if kern is not None else None
+        if isinstance(self._live, LiveKernel):
+            return self._live(t, x)
         x_hat = self.observer.update(np.asarray(x)[:2], self._u)
         self.z = float(self.observer.s_hat[4])  # type: ignore[index]  # the augmented observer has s_hat
         self.estimate = self.observer.friction_torque()

@@ -103,6 +103,7 @@ SMALLER = {
     "python bench/single.py": ["--duration", "0.05", "--repeat", "1", "--no-scipy"],
     "python bench/batch.py": ["--states", "4", "--duration", "0.05", "--repeat", "1"],
     "python bench/urdf_family_catch.py": ["--seeds", "2"],
+    "python bench/import_time.py": ["--repeat", "1"],
 }
 SIM_DURATION = "0.3"  # [s]
 

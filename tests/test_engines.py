@@ -78,11 +78,17 @@ def test_the_expected_registry_controllers_have_kernels():
 @pytest.mark.parametrize("rig", RIGS)
 @pytest.mark.parametrize("name", sorted(REGISTRY))
 def test_per_sample_loop_equals_the_batched_rollout(name, rig):
-    """Simulator per sample (controller from Python) equals the batched compiled rollout to 1e-10."""
+    """Simulator per sample (controller from Python) equals the batched compiled rollout to 1e-10.
+
+    A controller without a kernel (:data:`PER_SAMPLE`) is checked engine against engine instead: the
+    ``step`` engine equals Pinocchio (:func:`_step_equals_pinocchio`). No registry entry is skipped.
+    """
     model = load_model(rig)
     ctl = make_controller(name, model)
     if kernel_of(ctl) is None:
-        pytest.skip(f"{name} has no compiled kernel (runs per sample only)")
+        assert name in PER_SAMPLE  # a controller that loses its kernel fails here
+        _step_equals_pinocchio(name, rig)
+        return
     cfg = SimConfig(ts=model.rig.ts, duration=2.0, substep=1e-3, saturation=model.rig.torque_limit)
     starts = _x0(name)
     X0 = np.repeat(starts, BLOCK, axis=0)  # 2 blocks: the parallel, vectorised path
@@ -113,6 +119,60 @@ def test_per_sample_loop_equals_the_batched_rollout(name, rig):
         assert np.abs(res.u[i] - log.tau).max() <= 1e-10
         kernel_modes = np.where(res.mode_log[i] == 1.0, *kernel_of(ctl).modes[::-1])
         assert kernel_modes.tolist() == log.mode.tolist()
+
+
+#: The registry entries without a kernel (a Crocoddyl solve per sample cannot run inside numba): the
+#: ``step`` engine (the compiled plant step, the controller called from Python) against Pinocchio.
+PER_SAMPLE = {"optimal", "nmpc"}
+
+#: How long the ``step`` and Pinocchio engines are compared per rig [s] (acosta: see PRESET_WINDOWS); the
+#: NMPC on acosta plans an 800-knot horizon (1 ms samples): its first, cold solve takes about 7 s per engine
+#: here and each later sample 17 ms, so 0.1 s.
+PER_SAMPLE_WINDOWS = {"hernandez_guzman": 2.0, "acosta": 0.9}
+SHORT_WINDOWS = {("nmpc", "acosta"): 0.1}
+
+#: Where the law itself amplifies rounding beyond 1e-10, the window of the 1e-10 comparison [s]; after it
+#: the engines must stay within the loop's own spread under a one-ulp change of the start. The NMPC's
+#: real-time iteration (one Box-FDDP Gauss-Newton step per sample, warm-started from the last plan) turns
+#: a 1e-15 state difference into 2e-12 N m within three samples on the default rig (measured: the engines
+#: differ by 5.3e-11 at 0.05 s, 2.6e-10 at 0.1 s, 2.9e-9 from 0.3 s on; the Pinocchio engine alone from the
+#: start moved by one ulp, by 1.2e-10, 6.7e-10 and 7.8e-9; torques within 3e-11 N m throughout).
+AMPLIFIED = {("nmpc", "hernandez_guzman"): 0.05}
+
+
+def _step_equals_pinocchio(name: str, rig: str) -> None:
+    """The ``step`` engine equals the Pinocchio engine for a per-sample controller (see :data:`PER_SAMPLE`).
+
+    States to 1e-10 of their scale (acosta's optimal plan, made for its friction, spins the frictionless
+    arm to 1e3 rad), torques to 1e-10 N m, the same modes; both runs leave the start.
+    """
+    model = load_model(rig)
+    window = SHORT_WINDOWS.get((name, rig), PER_SAMPLE_WINDOWS[rig])
+    cfg = SimConfig(ts=model.rig.ts, duration=window, substep=1e-3, saturation=model.rig.torque_limit)
+    x0 = np.array([0.0, math.pi - 0.1, 0.0, 0.0])
+    logs = {}
+    for engine in ("step", "pinocchio"):
+        log = Simulator(model, make_controller(name, model), replace(cfg, engine=engine)).run(x0)
+        assert log.meta["engine"] == engine and "engine_reason" not in log.meta
+        logs[engine] = log
+    a, b = logs["step"], logs["pinocchio"]
+    np.testing.assert_array_equal(a.t, b.t)
+    assert a.mode.tolist() == b.mode.tolist()
+    dx = np.abs(a.x - b.x).max(axis=1)
+    scale = max(1.0, float(np.abs(b.x).max()))
+    early = a.t <= AMPLIFIED.get((name, rig), window) + 1e-12
+    assert dx[early].max() <= 1e-10 * scale
+    assert np.abs(a.x[-1] - x0).max() > 1e-2  # the loop moved the state
+    if (name, rig) not in AMPLIFIED:
+        assert dx.max() <= 1e-10 * scale
+        assert np.abs(a.tau - b.tau).max() <= 1e-10
+        return
+    assert np.abs(a.tau - b.tau).max() <= 1e-10
+    x1 = x0.copy()
+    x1[1] = np.nextafter(x1[1], 4.0)  # the start one ulp away, on the reference engine
+    c = Simulator(model, make_controller(name, model), replace(cfg, engine="pinocchio")).run(x1)
+    spread = np.maximum.accumulate(np.abs(c.x - b.x).max(axis=1))
+    assert np.all(dx[~early] <= spread[~early])
 
 
 @pytest.mark.parametrize("name", sorted(COMPILED))
@@ -208,11 +268,11 @@ def test_sim_cli_engine_option_and_summary_key(tmp_path, capsys):
 #: the arm sticks; a 1e-14 change of the start moves the same run by 9e-10 at 0.1 s), so its window is 0.9 s.
 PRESET_WINDOWS = {"hernandez_guzman": 1.5, "acosta": 0.9, "kasahara": 1.5, "qube_servo2": 1.5}
 
-#: The engine each preset's default run takes: one compiled call, except acosta's, whose friction
-#: compensation through the LuGre observer (an extended Kalman filter) has no kernel and runs per sample.
+#: The engine each preset's default run takes: one compiled call, acosta's friction compensation through
+#: the LuGre observer (an extended Kalman filter, controllers/velocity_observer.py) included.
 PRESET_ENGINES = {
     "hernandez_guzman": "compiled",
-    "acosta": "step",
+    "acosta": "compiled",
     "kasahara": "compiled",
     "qube_servo2": "compiled",
 }
@@ -418,10 +478,121 @@ def test_friction_compensation_kernel_equals_the_per_sample_wrapper():
     fresh = FrictionCompensated(make_controller("auto", model), law, ts)
     expected = law.sigma0 * z1 + law.sigma1 * z1 / ts + law.sigma2[0] * 0.7
     assert fresh.observe(0.7) == pytest.approx(expected, rel=1e-12) and fresh.z == z1
+    # through the observer: a kernel around a kernel law, none around a Python law
     assert (
-        kernel_of(FrictionCompensated.with_observer(make_controller("auto", model), model, law, model.rig.ts))
-        is None
+        kernel_of(FrictionCompensated.with_observer(make_controller("auto", model), model, law, ts))
+        is not None
     )
+    assert kernel_of(FrictionCompensated.with_observer(_PythonLaw(), model, law, ts)) is None
+
+
+def _sine_log(model, friction: bool, duration: float = 2.0):
+    """An open-loop run on acosta with its encoders: 4 sin(4 t) N m from 2.5 rad off hanging (Table 2 friction)."""
+    from furuta_pin.model.friction import acosta_table2_lugre
+    from furuta_pin.plant.friction import ArmFriction
+    from furuta_pin.sim.simulator import simulate
+
+    class Sine(Controller):
+        name = "sine"
+
+        def __call__(self, t: float, x: np.ndarray) -> float:
+            return 4.0 * math.sin(4.0 * t)
+
+    comps = [ArmFriction(model, acosta_table2_lugre()), PendulumDamping()] if friction else []
+    sensors = SensorConfig(counts_per_rev=model.rig.counts_per_rev)
+    return simulate(
+        Plant(model, comps), Sine(), [0, math.pi - 2.5, 0, 0], SimConfig(0.001, duration), sensors
+    )
+
+
+@pytest.mark.parametrize("friction", [True, False])
+def test_compiled_observer_equals_the_pinocchio_reference(friction):
+    """The compiled EKF update (lumped knot, its analytic Jacobian) equals the Pinocchio one to 1e-10 of each scale.
+
+    2 s of encoder angles and applied torques of an open-loop run on acosta; with the LuGre law (5 states),
+    the bristle row and the friction's central differences included. Measured: 7e-12 of the rates' scale,
+    8e-11 of z's, 3e-11 of P's.
+    """
+    from furuta_pin.controllers.velocity_observer import ObserverConfig, StateObserver
+    from furuta_pin.model.friction import acosta_table2_lugre
+
+    model = load_model("acosta")
+    log = _sine_log(model, friction)
+    law = acosta_table2_lugre() if friction else None
+    pair = [
+        StateObserver(model, 0.001, ObserverConfig.for_rig(model), law, compiled=c) for c in (True, False)
+    ]
+    assert [o.compiled for o in pair] == [True, False]
+    n = 5 if friction else 4
+    est = np.empty((2, len(log.t), n))
+    u = 0.0
+    for k in range(len(log.t)):
+        for j, obs in enumerate(pair):
+            x_hat = obs.update(log.x_meas[k, :2], u)
+            assert obs.s_hat is not None
+            np.testing.assert_array_equal(x_hat, obs.s_hat[:4])
+            est[j, k] = obs.s_hat
+        u = float(log.tau[k])
+    scale = np.abs(est[1]).max(axis=0)
+    assert np.all(np.abs(est[0] - est[1]).max(axis=0) <= 1e-10 * scale)
+    assert np.abs(pair[0].P - pair[1].P).max() <= 1e-10 * np.abs(pair[1].P).max()
+    rms = np.sqrt(np.mean((est[0][:, 2:4] - log.x[:, 2:]) ** 2, axis=0))
+    step = 2.0 * math.pi / 1024 / 0.001  # one arm count per sample [rad/s]
+    if friction:  # it observes: the rates are far better than a count per sample
+        assert np.all(rms < 0.1 * step)
+
+
+def test_observer_wrappers_run_their_kernel_and_equal_the_pinocchio_path():
+    """Observed and the compensation through the observer, around auto: each class runs its kernel.
+
+    It equals the Python path (Pinocchio observer, the inner law per sample) on the same recorded samples
+    to 1e-10 of the torque, plus what (2.30) makes of the two observers' bristle states' difference.
+
+    After the samples, the wrapper's ``z``, estimate and observer state are those the kernel left.
+    """
+    from furuta_pin.controllers.friction_compensation import FrictionCompensated
+    from furuta_pin.controllers.velocity_observer import Observed, ObserverConfig, StateObserver
+    from furuta_pin.model.friction import acosta_table2_lugre
+
+    model = load_model("acosta")
+    law = acosta_table2_lugre()
+    log = _sine_log(model, True, 1.0)
+    ts = model.rig.ts
+
+    def observer(compiled: bool, lugre: bool) -> StateObserver:
+        return StateObserver(
+            model, ts, ObserverConfig.for_rig(model), law if lugre else None, compiled=compiled
+        )
+
+    pairs = {
+        "observed": [Observed(make_controller("auto", model), observer(c, False)) for c in (True, False)],
+        "compensated": [
+            FrictionCompensated(make_controller("auto", model), law, ts, observer=observer(c, True))
+            for c in (True, False)
+        ],
+    }
+    for name, (fast, ref) in pairs.items():
+        assert kernel_of(fast) is not None and kernel_of(ref) is None, name
+        fast.reset()
+        ref.reset()
+        u, dz = [], []
+        for t, x in zip(log.t, log.x_meas):
+            u.append((fast(t, x), ref(t, x)))
+            z = [c.observer.s_hat[4] if c.observer.n == 5 else 0.0 for c in (fast, ref)]  # type: ignore[index]
+            dz.append(abs(z[0] - z[1]))
+        u = np.array(u)
+        # the estimate (2.30) weighs the bristle state's change over a sample by sigma1 / ts (1768 N m on
+        # acosta): its rounding, 1e-12 rad, is 2e-9 N m of torque (measured: 5.0e-9 N m, 1e-9 of the torque)
+        gain = law.sigma0 + 2.0 * law.sigma1 / ts if name == "compensated" else 0.0
+        bound = 1e-10 * np.abs(u[:, 1]).max() + gain * max(dz)
+        assert np.abs(u[:, 0] - u[:, 1]).max() <= bound, name
+        assert np.abs(u[:, 0]).max() > 0.1  # the law acts
+        assert fast.observer.s_hat is not None and ref.observer.s_hat is not None
+        np.testing.assert_allclose(fast.observer.s_hat, ref.observer.s_hat, rtol=1e-10, atol=1e-12)
+        assert fast.mode == ref.mode
+    comp, comp_ref = pairs["compensated"]
+    assert (comp.z, comp.estimate) == pytest.approx((comp_ref.z, comp_ref.estimate), rel=1e-9)
+    assert comp.z == comp.observer.s_hat[4] and comp.estimate != 0.0
 
 
 def test_subclass_overriding_call_runs_its_own_law_not_the_inherited_kernel():
