@@ -9,6 +9,8 @@ it does wall time. Scenarios:
 * ``default``: ``python -m furuta_pin.sim`` as a user types it (the default rig and controller);
 * ``compiled``: ``python -m furuta_pin.sim --controller textbook_window`` (a controller with a
   kernel under the rig's encoders: the whole run is one compiled call);
+* ``acosta``: ``python -m furuta_pin.sim --rig acosta`` (LuGre friction, compensated through the
+  rate observer: the observer's update and the composed laws around it compiled into the run);
 * ``batched``: one batched LQR rollout of 128 states (the parallel block loop of the sweeps).
 
 Prints a table (compile CPU seconds, process CPU seconds, wall seconds, cold and warm) and writes
@@ -30,7 +32,7 @@ from pathlib import Path
 
 from _common import RESULTS, table, write_json
 
-SCENARIOS = ("default", "compiled", "batched")
+SCENARIOS = ("default", "compiled", "acosta", "batched")
 
 
 def _measure(scenario: str, duration: float | None) -> dict[str, object]:
@@ -67,9 +69,12 @@ def _measure(scenario: str, duration: float | None) -> dict[str, object]:
         from furuta_pin.sim.__main__ import main as sim
 
         with tempfile.TemporaryDirectory() as out:
-            argv = ["--json", "--out", out] + (
-                [] if scenario == "default" else ["--controller", "textbook_window"]
-            )
+            extra = {
+                "default": [],
+                "compiled": ["--controller", "textbook_window"],
+                "acosta": ["--rig", "acosta"],
+            }
+            argv = ["--json", "--out", out] + extra[scenario]
             if duration is not None:
                 argv += ["--duration", str(duration)]
             buf = io.StringIO()

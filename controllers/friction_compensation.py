@@ -141,7 +141,7 @@ class FrictionCompensated(Wrapper):
         self.z = 0.0
         self.estimate = 0.0
         self._u = 0.0
-        self._live = False
+        self._live: LiveKernel | None | bool = False  # the kernel run from Python (False: not built yet)
 
     @classmethod
     def with_observer(
@@ -172,7 +172,7 @@ class FrictionCompensated(Wrapper):
         self.z = 0.0
         self.estimate = 0.0
         self._u = 0.0
-        self._live: LiveKernel | None | bool = False  # the observer's kernel, built at the first call
+        self._live = False  # the observer's kernel, built at the first call
         if self.observer is not None:
             self.observer.reset()
 

@@ -422,11 +422,13 @@ class StateObserver:
     def P(self) -> np.ndarray:
         """Its covariance (n x n, a view of the memory)."""
         n = self.n
-        return self._mem[_M_P : _M_P + n * n].reshape(n, n)
+        cov: np.ndarray = self._mem[_M_P : _M_P + n * n].reshape(n, n)
+        return cov
 
     def memory(self) -> np.ndarray:
         """A copy of the observer memory (initialised flag, ``s_hat``, ``P``) as the kernel keeps it."""
-        return self._mem.copy()
+        copy: np.ndarray = self._mem.copy()
+        return copy
 
     def restore(self, memory: np.ndarray) -> None:
         """Take the observer memory a compiled run left (see :meth:`memory`)."""
@@ -558,14 +560,14 @@ class Observed(Wrapper):
         self.observer = observer
         self.name = f"{inner.name}+observer"
         self._u = 0.0
-        self._live = False
+        self._live: LiveKernel | None | bool = False  # the kernel run from Python (False: not built yet)
 
     def reset(self) -> None:
         """Reset the inner controller and the observer."""
         super().reset()
         self.observer.reset()
         self._u = 0.0
-        self._live: LiveKernel | None | bool = False  # built at the first call after a reset
+        self._live = False  # built at the first call after a reset
 
     def kernel(self) -> Kernel | None:
         """The observed law as one kernel around the inner one (:func:`observed_law`).

@@ -41,7 +41,7 @@ def numba_module() -> ModuleType:
         @typeof_impl.register(LazyKernel)
         def _typeof_lazy(value: LazyKernel, context: object) -> object:
             # a kernel named in another kernel is typed as the dispatcher it compiles to
-            return numba.typeof(value.dispatcher())
+            return numba.typeof(value.dispatcher())  # type: ignore[no-untyped-call]  # numba is untyped
 
         _nb = numba
     return _nb

@@ -12,9 +12,11 @@
   designed on the nominal rig; prints the catch probability and its 95 % Wilson interval.
 
 ``--backend loky|dask|ray`` chooses where the runs go (``--workers`` local processes, or
-the scheduler at ``--address``); ``serial`` runs in this process. Writes ``<kind>.csv``
-and ``<kind>.png`` into ``--out``. Exit status: 0 done, 1 done but some runs raised (they
-are listed in the CSV with their states and not counted as controller failures), 2 bad input.
+the scheduler at ``--address``, reached within a few seconds or refused as bad input); ``serial``
+runs in this process. Writes ``<kind>.csv`` and ``<kind>.png`` into ``--out`` (in a folder the user
+names, an existing one is refused without ``--overwrite``; an output is never an input). Exit
+status: 0 done, 1 done but some runs raised (they are listed in the CSV with their states and not
+counted as controller failures), 2 bad input.
 """
 
 from __future__ import annotations
