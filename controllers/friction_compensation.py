@@ -209,6 +209,11 @@ class FrictionCompensated(Wrapper):
         extra = np.array((self.z, self.estimate))
         return wrap_kernel(inner, compensated_law(inner.law), self._settings, extra, restore, self.name)
 
+    def _explain(self, t: float) -> object:
+        """The inner controller's own call on the observer's estimate (it names why its law is undefined)."""
+        s_hat = self.observer.s_hat if self.observer is not None else None
+        return None if s_hat is None else self.inner(t, s_hat[:4].copy())
+
     def _observer_kernel(self, observer: StateObserver) -> Kernel | None:
         def restore(tail: np.ndarray) -> None:
             self._u, self.z, self.estimate = float(tail[0]), float(tail[1]), float(tail[2])
@@ -225,7 +230,7 @@ class FrictionCompensated(Wrapper):
             return u + self.gain * self.observe(float(x[2]))
         if self._live is False:  # the class runs the kernel the compiled loop runs (one law)
             kern = self._observer_kernel(self.observer)
-            self._live = LiveKernel(kern) if kern is not None else None
+            self._live = LiveKernel(kern, self._explain) if kern is not None else None
         if isinstance(self._live, LiveKernel):
             return self._live(t, x)
         x_hat = self.observer.update(np.asarray(x)[:2], self._u)

@@ -569,6 +569,11 @@ class Observed(Wrapper):
         self._u = 0.0
         self._live = False  # built at the first call after a reset
 
+    def _explain(self, t: float) -> object:
+        """The inner controller's own call on the current estimate (it names why its law is undefined)."""
+        s_hat = self.observer.s_hat
+        return None if s_hat is None else self.inner(t, s_hat[:4].copy())
+
     def kernel(self) -> Kernel | None:
         """The observed law as one kernel around the inner one (:func:`observed_law`).
 
@@ -586,7 +591,7 @@ class Observed(Wrapper):
         """The inner torque on the estimated state [N m] (through :meth:`kernel` when there is one)."""
         if self._live is False:
             kern = self.kernel()
-            self._live = LiveKernel(kern) if kern is not None else None
+            self._live = LiveKernel(kern, self._explain) if kern is not None else None
         if isinstance(self._live, LiveKernel):
             return self._live(t, x)
         x_hat = self.observer.update(np.asarray(x)[:2], self._u)
@@ -600,12 +605,15 @@ class LiveKernel:
 
     Each call steps the law on its own memory and hands the memory back to the controllers
     (:attr:`Kernel.restore`), so their attributes (the observer's estimate, the supervisor's mode) are
-    those of a per-sample run.
+    those of a per-sample run. Where the law is undefined (it returns ``nan``), ``explain`` is called
+    with the sample time: the inner controller's own call on the estimate, which raises its
+    :class:`ControllerError` naming the cause.
     """
 
-    def __init__(self, kernel: Kernel) -> None:
+    def __init__(self, kernel: Kernel, explain: Callable[[float], object]) -> None:
         self.kernel = kernel
         self.memory = kernel.initial()
+        self.explain = explain
 
     def __call__(self, t: float, x: np.ndarray) -> float:
         """The law's torque at the measured ``x`` [N m]; :class:`ControllerError` where it is undefined."""
@@ -614,8 +622,10 @@ class LiveKernel:
         if k.restore is not None:
             k.restore(self.memory)
         if not math.isfinite(u):
+            self.explain(t)
+            state = ", ".join(f"{float(v):.6g}" for v in x)
             raise ControllerError(
-                f"controller {k.name!r}: its law is undefined at t = {t:.4f} s, x = {list(x)}"
+                f"controller {k.name!r}: its law is undefined at t = {t:.4f} s, x = [{state}]"
             )
         return u
 
