@@ -236,7 +236,12 @@ def _coefficients(model: FurutaModel) -> np.ndarray:
 
 
 def knot_kernel(
-    model: FurutaModel, coulomb: float, viscous: float, smoothing: float, pend_damping: float
+    model: FurutaModel,
+    coulomb: float,
+    viscous: float,
+    smoothing: float,
+    pend_damping: float,
+    warm: bool = True,
 ) -> KnotKernel | None:
     """The compiled knot of ``model`` with the optimiser's friction, or ``None`` where it is not exact.
 
@@ -249,6 +254,8 @@ def knot_kernel(
         viscous: arm viscous coefficient [N m s/rad].
         smoothing: the Coulomb term's ``tanh`` rate [rad/s].
         pend_damping: pendulum viscous coefficient [N m s/rad].
+        warm: compile :func:`knots` now (a solver's horizon), not inside a timed solve; a caller that
+            steps one knot at a time (the rate observer) passes ``False`` and saves its compilation.
     """
     if not has_numba():  # pragma: no cover - numba is a core dependency
         return None
@@ -267,7 +274,8 @@ def knot_kernel(
         worst = max(worst, float(np.abs(out[2:] - ref).max()) / scale)
     if worst > EXACT_TOL:
         return None
-    knots(c, np.zeros((1, 4)), np.zeros(1), 1e-3)  # compile now, not inside a timed solve
+    if warm:
+        knots(c, np.zeros((1, 4)), np.zeros(1), 1e-3)  # compile now, not inside a timed solve
     return KnotKernel(params=c, max_rel_error=worst)
 
 

@@ -384,7 +384,7 @@ class StateObserver:
 
     def _parameters(self) -> np.ndarray | None:
         """The compiled update's parameter vector, or ``None`` where the lumped knot is not exact (or no numba)."""
-        knot = knots.knot_kernel(self.model, 0.0, 0.0, 1.0, 0.0)  # the rigid bodies: no friction in the knot
+        knot = knots.knot_kernel(self.model, 0.0, 0.0, 1.0, 0.0, warm=False)  # the rigid bodies only
         if knot is None:
             return None
         n = self.n
