@@ -112,6 +112,7 @@ SMALLER = {
         "1",
     ],
     "python bench/floor.py": ["--seeds", "0", "--draws", "1"],
+    "python bench/import_time.py": ["--repeat", "1"],
 }
 SIM_DURATION = "0.3"  # [s]
 
