@@ -4,6 +4,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -175,3 +176,17 @@ def _breakaway() -> float:
     from furuta_pin import get_rig
 
     return float(min(get_rig("acosta").arm_friction.tau_s))  # the smaller of Table 2's (+, -) x K
+
+
+def test_negative_values_are_values_not_flags(tmp_path, capsys):
+    """``--gravity -0.0,0,-9.81`` and ``--x0 -0.02,...`` (a leading minus) are read as values.
+
+    The run records exactly the gravity and start given, and the pendulum starts at 0.05 rad.
+    """
+    out = tmp_path / "o"
+    urdf = str(Path(__file__).resolve().parents[1] / "urdf" / "qube_servo2.urdf")
+    argv = ["--rig", urdf, "--gravity", "-0.0,0,-9.81", "--x0", "-0.02,0.05,0,0"]
+    assert main([*argv, "--duration", "0.1", "--json", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["conventions"]["gravity"] == [-0.0, 0.0, -9.81]
+    assert summary["x0"] == [-0.02, 0.05, 0.0, 0.0]

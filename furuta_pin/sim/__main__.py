@@ -30,6 +30,7 @@ from furuta_pin.cli import (
     UsageError,
     add_max_bytes,
     add_overwrite,
+    attach_values,
     given_flags,
     gravity_vector,
     guard_paths,
@@ -381,7 +382,9 @@ def main(argv: list[str] | None = None) -> int:
     from furuta_pin.sim.scenario import Scenario, build, run_scenario
     from furuta_pin.viz.cli import check_frames, handle_viz_arguments
 
-    argv = list(sys.argv[1:] if argv is None else argv)
+    argv = attach_values(
+        list(sys.argv[1:] if argv is None else argv), ("--x0", "--gravity")
+    )  # -0.0 is a value
     try:
         args = _parser().parse_args(argv)
         _check_run(args, argv)
