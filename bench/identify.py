@@ -303,12 +303,13 @@ def quantisation_floor(log: Any, model: Any, counts: tuple[int, int]) -> float:
     return float(np.sqrt(rows.sum()))
 
 
-def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
+def seed_table(seeds: list[int], simulate: bool, only: tuple[str, ...] = ()) -> dict[str, Any]:
     """Every case of the tests plus the outside ones, per excitation seed: found, errors, floor ratios.
 
     Per seed: the floor ``F`` (the clean log's held-out ``R_after``) relative to the RMS
     command; per case the effects found against the planted ones, ``R_after / F``, the
     explained fraction ``(R_before - R_after) / (R_before - F)`` and the structure flag.
+    ``only``: run these cases (and the clean twin, which gives the floor); empty for all.
     """
     from furuta_pin import get_rig, load_model
     from furuta_pin.identify.pipeline import IdentifyConfig, identify
@@ -322,6 +323,8 @@ def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
     for seed in seeds:
         rows: dict[str, Any] = {}
         for name in [*cases.CASES, *OUTSIDE]:
+            if only and name != "clean" and name not in only:
+                continue
             log = _generate(name, seed)
             ident = identify(log, model, rig, IdentifyConfig(simulate=simulate))
             found = {a.effect.name: p for a, p in zip(ident.final.active, ident.final.params)}
@@ -342,7 +345,9 @@ def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
                 again = identify(log, model, rig, IdentifyConfig(simulate=False, candidates=(cand,)))
                 rows[name]["traced"] = cand
                 rows[name]["R_candidate"] = again.final.combined_holdout()
-                rows[name]["found_candidate"] = [a.effect.name for a in again.final.active]
+                rows[name]["found_candidate"] = {
+                    a.effect.name: p for a, p in zip(again.final.active, again.final.params)
+                }
         floor = rows["clean"]["R_after"]
         for r in rows.values():
             r["ratio"] = r["R_after"] / floor
@@ -359,6 +364,14 @@ def seed_table(seeds: list[int], simulate: bool) -> dict[str, Any]:
             "cases": rows,
         }
     return out
+
+
+def _case_names() -> list[str]:
+    """The case names of ``tests/test_identify_effects.py``."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    return list(cases.CASES)
 
 
 def _print_seed_table(result: dict[str, Any]) -> None:
@@ -412,8 +425,15 @@ def _print_seed_table(result: dict[str, Any]) -> None:
                 f"{worst[1]['ratio']:.3g} ({worst[0]})",
                 f"{low[0]:.3f} ({low[1]})",
                 sum(not v["found_ok"] for v in inside.values()),
-                ", ".join(k for k in OUTSIDE if res["cases"][k]["unexplained"]) or "-",
-                max(res["cases"][k].get("ratio_candidate", float("nan")) for k in OUTSIDE),
+                ", ".join(k for k in OUTSIDE if k in res["cases"] and res["cases"][k]["unexplained"]) or "-",
+                max(
+                    (
+                        res["cases"][k].get("ratio_candidate", float("nan"))
+                        for k in OUTSIDE
+                        if k in res["cases"]
+                    ),
+                    default=float("nan"),
+                ),
             ]
         )
     print(
@@ -554,6 +574,12 @@ def main(argv: list[str] | None = None) -> int:
         "--seeds", default=None, help="the friction cases with these excitation seeds, e.g. 0,1,2,3"
     )
     parser.add_argument("--json", type=Path, default=None, help="output JSON path")
+    parser.add_argument(
+        "--case",
+        action="append",
+        default=[],
+        help="with --table --seeds: only this case (repeatable; the clean twin always runs for the floor)",
+    )
     parser.add_argument("--no-sim", action="store_true", help="with --table --seeds: skip the simulations")
     parser.add_argument(
         "--steps", default=None, help="the step-by-step measurement against the reference, for these seeds"
@@ -599,7 +625,12 @@ def main(argv: list[str] | None = None) -> int:
         print(table(["seed", "method", "floor (clean)", "coulomb_arm", "lugre_arm"], rows))
         return _written(args.json or RESULTS / "identify_steps.json", steps)
     if args.seeds is not None and args.table:
-        result = seed_table(seeds, simulate=not args.no_sim)
+        known = {*_case_names(), *OUTSIDE}
+        bad = [c for c in args.case if c not in known]
+        if bad:
+            print(f"error: --case {bad[0]!r}: expected one of {', '.join(sorted(known))}", file=sys.stderr)
+            return 2
+        result = seed_table(seeds, simulate=not args.no_sim, only=tuple(args.case))
         _print_seed_table(result)
         return _written(args.json or RESULTS / "identify_seed_table.json", result)
     if args.seeds is not None:

@@ -16,6 +16,13 @@ the symbol. The expression is evaluated on numpy arrays (the log) and on floats
 Regressor. Over each hold interval the command is held (ZOH), so the interval mean
 of the torque is the trapezoid mean of ``EXPR`` at the interval's two ends with the
 interval's command, the same rule as every library effect.
+
+A harmonic, ``[A *] sin(k*x + phi)`` or ``cos(...)`` with ``x`` one symbol and ``k``,
+``phi`` numbers (the form the tracer writes for a position-periodic torque), is fitted
+as the linear pair ``a sin(k x) + b cos(k x)``: the phase is then exact (least squares,
+not the phase the text guessed), and the parameters are the amplitude ``c = hypot(a, b)``
+and the fitted ``phase`` of the same function, ``c sin(k x + phase)``. Any other
+expression has the one coefficient ``c``.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ from __future__ import annotations
 import ast
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -41,6 +49,8 @@ __all__ = [
     "CandidateEffect",
     "Expression",
     "interval_values",
+    "Harmonic",
+    "harmonic_form",
     "parse_candidate",
 ]
 
@@ -143,6 +153,103 @@ class Expression:
         return np.asarray(out, dtype=float)
 
 
+@dataclass(frozen=True)
+class Harmonic:
+    """``c f(k*x + phase)`` with ``f`` sin or cos: a candidate fitted as a sine-cosine pair.
+
+    Attributes:
+        function: ``"sin"`` or ``"cos"``.
+        k: the factor of the symbol [-] (periods per turn for an angle).
+        symbol: the symbol ``x``.
+        phase: the phase the text gives [rad].
+    """
+
+    function: str
+    k: float
+    symbol: str
+    phase: float
+
+    def text(self, phase: float) -> str:
+        """The folded expression with another phase: ``sin(12*theta_arm + 0.4)``, ``sin(theta_arm - 3.1)``."""
+        return f"{self.function}({fold_linear(self.k, self.symbol, phase)})"
+
+    def pair_phase(self, a: float, b: float) -> float:
+        """The phase of ``f(k x + phase)`` equal to ``(a sin + b cos)(k x) / hypot(a, b)`` [rad, (-pi, pi]]."""
+        phi = math.atan2(b, a) - (0.5 * math.pi if self.function == "cos" else 0.0)
+        return math.atan2(math.sin(phi), math.cos(phi))
+
+
+def fold_linear(k: float, symbol: str, phase: float) -> str:
+    """``k*symbol + phase`` written folded: no ``1*``, no ``+ -``, no ``+ 0``."""
+    head = symbol if k == 1 else f"-{symbol}" if k == -1 else f"{k:.6g}*{symbol}"
+    p = float(f"{phase:.4g}")
+    if p == 0:
+        return head
+    return f"{head} {'-' if p < 0 else '+'} {abs(p):.4g}"
+
+
+def _number(node: ast.AST) -> float | None:
+    """The value of a numeric literal (with unary signs), else None."""
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        v = _number(node.operand)
+        return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+    if (
+        isinstance(node, ast.Constant)
+        and isinstance(node.value, (int, float))
+        and not isinstance(node.value, bool)
+    ):
+        return float(node.value)
+    if isinstance(node, ast.Name) and node.id in _CONSTANTS:
+        return _CONSTANTS[node.id]
+    return None
+
+
+def _scaled_symbol(node: ast.AST) -> tuple[float, str] | None:
+    """``k*x``, ``x*k``, ``x``, ``-x`` -> ``(k, x)`` with ``x`` a symbol, else None."""
+    if isinstance(node, ast.Name) and node.id in SYMBOLS:
+        return 1.0, node.id
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        inner = _scaled_symbol(node.operand)
+        return None if inner is None else (-inner[0], inner[1])
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
+        for num, sym in ((node.left, node.right), (node.right, node.left)):
+            k = _number(num)
+            if k is not None and isinstance(sym, ast.Name) and sym.id in SYMBOLS:
+                return k, sym.id
+    return None
+
+
+def harmonic_form(expression: Expression) -> Harmonic | None:
+    """The harmonic ``[A *] sin|cos(k*x [+- phi])`` an expression is, or None (see the module docstring)."""
+    node = ast.parse(expression.text, mode="eval").body
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
+        if _number(node.left) is not None:
+            node = node.right
+        elif _number(node.right) is not None:
+            node = node.left
+    if not (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Name)
+        and node.func.id in ("sin", "cos")
+        and len(node.args) == 1
+    ):
+        return None
+    arg, phase = node.args[0], 0.0
+    if isinstance(arg, ast.BinOp) and isinstance(arg.op, (ast.Add, ast.Sub)):
+        sign = 1.0 if isinstance(arg.op, ast.Add) else -1.0
+        right, left = _number(arg.right), _number(arg.left)
+        if right is not None:
+            arg, phase = arg.left, sign * right
+        elif left is not None and isinstance(arg.op, ast.Add):
+            arg, phase = arg.right, left
+        else:
+            return None
+    lin = _scaled_symbol(arg)
+    if lin is None or lin[0] == 0:
+        return None
+    return Harmonic(node.func.id, lin[0], lin[1], phase)
+
+
 def parse_candidate(text: str) -> tuple[str, Expression]:
     """``"[arm: | pendulum:] EXPR"`` -> ``(joint, Expression)``.
 
@@ -241,10 +348,19 @@ class CandidateEffect(Effect):
         self.name = f"candidate[{self.joint}: {self.expression.text}]"  # type: ignore[misc]  # per-instance name and summary of the candidate
         self.summary = f"e_{self.joint} = c ({self.expression.text})"  # type: ignore[misc]  # per-instance name and summary of the candidate
         self.text = f"{self.joint}: {self.expression.text}"
+        self.harmonic = harmonic_form(self.expression)
+        self._pair = (
+            None
+            if self.harmonic is None
+            else tuple(
+                Expression(f"{f}({fold_linear(self.harmonic.k, self.harmonic.symbol, 0.0)})")
+                for f in ("sin", "cos")
+            )
+        )
 
-    def values(self, ctx: EffectContext) -> np.ndarray:
-        """Interval means of EXPR (n,), the command held over each interval."""
-        out = interval_values(ctx.prepared, self.expression)
+    def values(self, ctx: EffectContext, expression: Expression | None = None) -> np.ndarray:
+        """Interval means of EXPR (or of ``expression``) (n,), the command held over each interval."""
+        out = interval_values(ctx.prepared, expression or self.expression)
         if not np.all(np.isfinite(out)):
             k = int(np.flatnonzero(~np.isfinite(out))[0])
             raise DataError(
@@ -254,19 +370,35 @@ class CandidateEffect(Effect):
         return out
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
-        """One column, EXPR on the joint (the torque ``c EXPR`` the model lacks)."""
-        col = np.zeros((ctx.n, 2))
-        col[:, JOINTS.index(self.joint)] = self.values(ctx)
-        return Design.linear([col], ("c",))
+        """One column, EXPR on the joint (the torque ``c EXPR`` the model lacks); a harmonic's sine-cosine pair."""
+        row = JOINTS.index(self.joint)
+        cols = []
+        for expression in self._pair or (self.expression,):
+            col = np.zeros((ctx.n, 2))
+            col[:, row] = self.values(ctx, expression)
+            cols.append(col)
+        return Design.linear(cols, ("a", "b") if self._pair else ("c",))
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
-        """``{"c": ...}`` [N m per unit of EXPR]."""
-        return {"c": float(coeffs[0])}
+        """``{"c": ...}`` [N m per unit of EXPR]; a harmonic's amplitude ``c`` [N m] and ``phase`` [rad]."""
+        if self.harmonic is None:
+            return {"c": float(coeffs[0])}
+        a, b = float(coeffs[0]), float(coeffs[1])
+        return {"c": math.hypot(a, b), "phase": self.harmonic.pair_phase(a, b)}
+
+    def fitted_text(self, params: dict[str, float]) -> str:
+        """The expression with the fitted phase (a harmonic), in the grammar of ``--candidate``."""
+        if self.harmonic is None or "phase" not in params:
+            return self.expression.text
+        return self.harmonic.text(params["phase"])
 
     def feature(self, ctx: EffectContext) -> np.ndarray:
         """EXPR itself."""
         return self.values(ctx)
 
     def component(self, params: dict[str, float], sim: SimContext) -> PlantComponent:
-        """The torque ``c EXPR``."""
-        return CandidateComponent(self.expression, self.joint, params["c"], sim.start * sim.ts)
+        """The torque ``c EXPR`` (a harmonic with its fitted phase)."""
+        expression = self.expression
+        if self.harmonic is not None and "phase" in params:
+            expression = Expression(self.fitted_text(params))
+        return CandidateComponent(expression, self.joint, params["c"], sim.start * sim.ts)

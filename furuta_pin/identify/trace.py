@@ -44,7 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from furuta_pin.identify.candidate import Expression, interval_values
+from furuta_pin.identify.candidate import Expression, fold_linear, interval_values
+from furuta_pin.identify.fit import _sandwich
 from furuta_pin.identify.regression import Prepared
 
 __all__ = ["FAMILIES", "MAX_TERMS", "Traced", "trace"]
@@ -80,6 +81,9 @@ class Traced:
         terms: the terms (a pair is written as its amplitude-phase sine).
         share: fraction of the joint's held-out residual power it explains [-].
         candidate: the text to pass to ``--candidate``, or None.
+        stderr: the standard error of each coefficient (of a pair: its amplitude's) [N m per unit].
+        phases: each term's phase [rad], NaN for a term that is not a sine-cosine pair.
+        phase_stderr: the standard error of each phase [rad], NaN where there is none.
     """
 
     joint: str
@@ -89,6 +93,9 @@ class Traced:
     terms: tuple[str, ...]
     share: float
     candidate: str | None
+    stderr: tuple[float, ...] = ()
+    phases: tuple[float, ...] = ()
+    phase_stderr: tuple[float, ...] = ()
 
     def as_dict(self) -> dict[str, object]:
         """The JSON form of ``residual.traced``."""
@@ -100,6 +107,9 @@ class Traced:
             "terms": list(self.terms),
             "share": self.share,
             "candidate": self.candidate,
+            "stderr": list(self.stderr),
+            "phases": [None if math.isnan(p) else p for p in self.phases],
+            "phase_stderr": [None if math.isnan(p) else p for p in self.phase_stderr],
         }
 
     def text(self) -> str:
@@ -220,22 +230,64 @@ def _omp(
     return chosen, coef[: coef.size - nf] if nf else coef, rss
 
 
-def _describe(groups: list[_Group], coef: np.ndarray) -> tuple[list[str], list[float]]:
-    """Terms and their coefficients; a sine-cosine pair becomes ``A sin(k x + phase)``."""
-    terms, cs = [], []
+@dataclass(frozen=True)
+class _Term:
+    """One described term: its text, coefficient (amplitude), phase and their standard errors."""
+
+    text: str
+    coef: float
+    se: float
+    phase: float = math.nan
+    phase_se: float = math.nan
+
+
+def _describe(groups: list[_Group], coef: np.ndarray, cov: np.ndarray) -> list[_Term]:
+    """Terms and their coefficients; a sine-cosine pair ``a sin + b cos`` becomes ``A sin(k x + phase)``.
+
+    ``cov``: the coefficients' covariance; the amplitude's and the phase's standard errors are
+    its projections on their gradients, ``(a, b) / A`` and ``(-b, a) / A^2`` (first order).
+    """
+    out = []
     i = 0
     for g in groups:
-        c = coef[i : i + len(g.texts)]
-        i += len(g.texts)
+        m = len(g.texts)
+        c, C = coef[i : i + m], cov[i : i + m, i : i + m]
+        i += m
         if g.harmonic is not None:
             var, k = g.harmonic
             amp, phase = float(math.hypot(c[0], c[1])), float(math.atan2(c[1], c[0]))
-            terms.append(f"sin({k}*{var} + {phase:.4g})")
-            cs.append(amp)
+            ga = np.array([c[0], c[1]]) / amp if amp > 0 else np.zeros(2)
+            gp = np.array([-c[1], c[0]]) / amp**2 if amp > 0 else np.zeros(2)
+            se_a, se_p = (float(np.sqrt(max(float(v @ C @ v), 0.0))) for v in (ga, gp))
+            out.append(_Term(f"sin({fold_linear(k, var, phase)})", amp, se_a, phase, se_p))
         else:
-            terms.append(g.texts[0])
-            cs.append(float(c[0]))
-    return terms, cs
+            out.append(_Term(g.texts[0], float(c[0]), float(np.sqrt(max(float(C[0, 0]), 0.0)))))
+    return out
+
+
+def _joined(terms: list[_Term]) -> str:
+    """The expression with the first coefficient factored out, folded: ``a + 0.5*(b) - 0.2*(c)``."""
+    head, c0 = terms[0].text, terms[0].coef
+    if c0 == 0:
+        return head
+    tail = []
+    for t in terms[1:]:
+        r = float(_fmt(t.coef / c0))
+        tail.append(f" {'-' if r < 0 else '+'} {_fmt(abs(r))}*({t.text})")
+    return head + "".join(tail)
+
+
+def _covariance(prep: Prepared, A: np.ndarray, r: np.ndarray, joint: int) -> np.ndarray:
+    """The coefficients' covariance of one joint's least squares ``y = A c + r`` (the fit's sandwich).
+
+    The rows are one joint's; they are placed on that joint's rows of the two-joint layout
+    the fit's Newey-West estimate (:func:`.fit._sandwich`) takes, the other joint's rows zero.
+    """
+    m, p = A.shape
+    A2, r2 = np.zeros((2 * m, p)), np.zeros(2 * m)
+    A2[joint::2], r2[joint::2] = A, r
+    ginv = np.linalg.pinv(A.T @ A)
+    return _sandwich(A2, r2, ginv, prep)
 
 
 def trace(
@@ -306,22 +358,37 @@ def trace(
             if not chosen or (family == "cross" and pool[chosen[0]][0].family != "cross"):
                 continue
             Ah = np.hstack([pool[i][2] for i in chosen])
+            At = np.hstack([pool[i][1] for i in chosen])
             rh = yh - Ah @ coef
+            Afull, cfull = At, coef
             if ft is not None:
                 # the free columns' held-out part, refitted on the training rows with the terms
-                At = np.hstack([pool[i][1] for i in chosen])
-                rh = rh - fh @ _lstsq(ft, y - At @ coef)
+                cf = _lstsq(ft, y - At @ coef)
+                rh = rh - fh @ cf
+                Afull, cfull = np.hstack([At, ft]), np.concatenate([coef, cf])
             share = 1.0 - float(np.sum(rh**2)) / p0
+            cov = _covariance(prep, Afull, y - Afull @ cfull, j)
             gs = [pool[i][0] for i in chosen]
-            terms, cs = _describe(gs, coef)
+            terms = _describe(gs, coef, cov)
             if any(g.delay for g in gs):
-                expression, candidate = " + ".join(terms), None
+                expression, candidate = " + ".join(t.text for t in terms), None
             else:
-                expression = terms[0] + "".join(
-                    f" + {_fmt(c / cs[0])}*({t})" for t, c in zip(terms[1:], cs[1:]) if cs[0] != 0
-                )
+                expression = _joined(terms)
                 candidate = f"{joint}: {expression}"
-            out.append(Traced(joint, family, expression, tuple(cs), tuple(terms), share, candidate))
+            out.append(
+                Traced(
+                    joint,
+                    family,
+                    expression,
+                    tuple(t.coef for t in terms),
+                    tuple(t.text for t in terms),
+                    share,
+                    candidate,
+                    tuple(t.se for t in terms),
+                    tuple(t.phase for t in terms),
+                    tuple(t.phase_se for t in terms),
+                )
+            )
     out = _ranked([r for r in out if r.share > 0.0])
     for r in out[:top]:
         logger.info("traced %s", r.text())
