@@ -74,6 +74,7 @@ _BINARY: dict[type, Callable[[object, object], object]] = {
 }
 _UNARY: dict[type, Callable[[object], object]] = {ast.USub: lambda a: -a, ast.UAdd: lambda a: a}  # type: ignore[operator]  # operands are numbers or arrays (the parser admits no other)
 JOINTS = ("arm", "pendulum")
+PHASE_DECIMALS = 4  # [-] decimals of a printed phase [rad] (0.1 mrad)
 
 Node = Callable[[dict[str, object]], object]
 
@@ -169,9 +170,12 @@ class Harmonic:
     symbol: str
     phase: float
 
-    def text(self, phase: float) -> str:
-        """The folded expression with another phase: ``sin(12*theta_arm + 0.4)``, ``sin(theta_arm - 3.1)``."""
-        return f"{self.function}({fold_linear(self.k, self.symbol, phase)})"
+    def text(self, phase: float, decimals: int | None = PHASE_DECIMALS) -> str:
+        """The folded expression with another phase: ``sin(12*theta_arm + 0.4)``, ``sin(theta_arm - 3.1)``.
+
+        ``decimals``: of the phase; None for every digit (see :func:`fold_linear`).
+        """
+        return f"{self.function}({fold_linear(self.k, self.symbol, phase, decimals)})"
 
     def pair_phase(self, a: float, b: float) -> float:
         """The phase of ``f(k x + phase)`` equal to ``(a sin + b cos)(k x) / hypot(a, b)`` [rad, (-pi, pi]]."""
@@ -179,13 +183,19 @@ class Harmonic:
         return math.atan2(math.sin(phi), math.cos(phi))
 
 
-def fold_linear(k: float, symbol: str, phase: float) -> str:
-    """``k*symbol + phase`` written folded: no ``1*``, no ``+ -``, no ``+ 0``."""
-    head = symbol if k == 1 else f"-{symbol}" if k == -1 else f"{k:.6g}*{symbol}"
-    p = float(f"{phase:.4g}")
+def fold_linear(k: float, symbol: str, phase: float, decimals: int | None = None) -> str:
+    """``k*symbol + phase`` written folded: no ``1*``, no ``+ -``, no ``+ 0``.
+
+    ``decimals``: the phase rounded to this many decimals (:data:`PHASE_DECIMALS` for a
+    printed trace); None keeps every digit (``repr``), for the expression a simulation evaluates.
+    """
+    kt = repr(float(k)).removesuffix(".0") if decimals is None else f"{k:.6g}"
+    head = symbol if k == 1 else f"-{symbol}" if k == -1 else f"{kt}*{symbol}"
+    p = float(phase) if decimals is None else round(float(phase), decimals)
     if p == 0:
         return head
-    return f"{head} {'-' if p < 0 else '+'} {abs(p):.4g}"
+    mag = repr(abs(p)) if decimals is None else f"{abs(p):g}"
+    return f"{head} {'-' if p < 0 else '+'} {mag}"
 
 
 def _number(node: ast.AST) -> float | None:
@@ -386,11 +396,14 @@ class CandidateEffect(Effect):
         a, b = float(coeffs[0]), float(coeffs[1])
         return {"c": math.hypot(a, b), "phase": self.harmonic.pair_phase(a, b)}
 
-    def fitted_text(self, params: dict[str, float]) -> str:
-        """The expression with the fitted phase (a harmonic), in the grammar of ``--candidate``."""
+    def fitted_text(self, params: dict[str, float], decimals: int | None = PHASE_DECIMALS) -> str:
+        """The expression with the fitted phase (a harmonic), in the grammar of ``--candidate``.
+
+        ``decimals``: of the phase; None for every digit (the simulated expression).
+        """
         if self.harmonic is None or "phase" not in params:
             return self.expression.text
-        return self.harmonic.text(params["phase"])
+        return self.harmonic.text(params["phase"], decimals)
 
     def feature(self, ctx: EffectContext) -> np.ndarray:
         """EXPR itself."""
@@ -400,5 +413,5 @@ class CandidateEffect(Effect):
         """The torque ``c EXPR`` (a harmonic with its fitted phase)."""
         expression = self.expression
         if self.harmonic is not None and "phase" in params:
-            expression = Expression(self.fitted_text(params))
+            expression = Expression(self.fitted_text(params, decimals=None))
         return CandidateComponent(expression, self.joint, params["c"], sim.start * sim.ts)

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from furuta_pin.identify.base_params import coefficients
+from furuta_pin.identify.candidate import CandidateEffect
 from furuta_pin.identify.pipeline import Identification, Validation
 from furuta_pin.identify.residual import STRUCTURE_THRESHOLD
 from furuta_pin.identify.saved_model import UNITS
@@ -188,6 +189,10 @@ def _candidate(name: str, ident: Identification) -> dict[str, object]:
                 "torque_rmse_with": list(step.fit.rmse_holdout()),
             }
         )
+        effect = step.fit.active[-1].effect
+        if isinstance(effect, CandidateEffect) and "phase" in step.fit.params[-1]:
+            p = step.fit.params[-1]
+            out["fitted"] = f"{p['c']:.4g} {effect.fitted_text(p)}"
     return out
 
 
@@ -252,8 +257,12 @@ def _traced_lines(res: dict[str, Any]) -> list[str]:
         return []
     best = traced[0]
     coef = best["coefficients"][0]
+    se = (best.get("stderr") or [None])[0]
+    phase_se = (best.get("phase_stderr") or [None])[0]
+    spread = f" +- {se:.2g}" if se is not None else ""
+    spread += f" (phase +- {phase_se:.2g} rad)" if phase_se is not None else ""
     lines = [
-        f"traced ({best['family']}): {best['joint']}: {coef:.3g} {best['expression']} N m "
+        f"traced ({best['family']}): {best['joint']}: {coef:.3g}{spread} {best['expression']} N m "
         f"explains {100 * best['share']:.0f} % of the held-out residual"
     ]
     if best.get("candidate"):
@@ -343,6 +352,8 @@ def summary(report: dict[str, Any]) -> str:
     for c in report.get("candidates", []):
         why = f" ({c['rejected']})" if c.get("rejected") else ""
         verdict = "selected" if c["selected"] else f"not selected{why}"
+        if c.get("fitted"):
+            verdict += f", fitted as {c['fitted']}"
         lines.append(f"candidate {c['name']}: {verdict}")
     for item in report["identifiability"]:
         lines.append(f"cannot separate: {item['combination']} ({item['resolution']})")

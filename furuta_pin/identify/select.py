@@ -167,8 +167,8 @@ def _pair(
     fitted without the encoder offset and the tilt that share its rows comes out biased
     and worse on held-out data) and be clearly significant together. Among the
     :data:`PAIR_CANDIDATES` plausible candidates of the round with the largest held-out
-    F statistic, every pair is fitted jointly; the best pair by held-out RSS is returned if
-    it passes the same F-test with both effects' parameters counted, the same gain
+    F statistic, every pair is fitted jointly, and the largest with every other plausible
+    one; the best pair by held-out RSS is returned if it passes the same F-test with both effects' parameters counted, the same gain
     threshold, and both effects' confidence regions exclude zero.
     """
     by_name = {e.name: e for e in pool}
@@ -179,11 +179,14 @@ def _pair(
         key=lambda s: -s.f_stat if np.isfinite(s.f_stat) else -np.inf,
     )
     names = [s.name for s in top[:PAIR_CANDIDATES]]
+    # the strongest also pairs with every other plausible candidate: a partner it needs can be weak alone
+    rest = [s.name for s in top[PAIR_CANDIDATES:]]
+    alone = {s.name: s.fit for s in steps}  # each effect fitted alone on the current model this round
     best: tuple[Step, Step] | None = None
     for i, a in enumerate(names):
-        for b in names[i + 1 :]:
+        for b in names[i + 1 :] + (rest if i == 0 else []):
             ea, eb = by_name[a], by_name[b]
-            one = fit_effect(fitter, current.active, ea)
+            one = alone[a]
             two = fit_effect(fitter, one.active, eb)
             k = _k(ea, one) + _k(eb, two)
             f, p, gain = significance(fitter, current, two, k)

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from furuta_pin.identify.candidate import Expression, fold_linear, interval_values
+from furuta_pin.identify.candidate import PHASE_DECIMALS, Expression, fold_linear, interval_values
 from furuta_pin.identify.fit import _sandwich
 from furuta_pin.identify.regression import Prepared
 
@@ -259,7 +259,7 @@ def _describe(groups: list[_Group], coef: np.ndarray, cov: np.ndarray) -> list[_
             ga = np.array([c[0], c[1]]) / amp if amp > 0 else np.zeros(2)
             gp = np.array([-c[1], c[0]]) / amp**2 if amp > 0 else np.zeros(2)
             se_a, se_p = (float(np.sqrt(max(float(v @ C @ v), 0.0))) for v in (ga, gp))
-            out.append(_Term(f"sin({fold_linear(k, var, phase)})", amp, se_a, phase, se_p))
+            out.append(_Term(f"sin({fold_linear(k, var, phase, PHASE_DECIMALS)})", amp, se_a, phase, se_p))
         else:
             out.append(_Term(g.texts[0], float(c[0]), float(np.sqrt(max(float(C[0, 0]), 0.0)))))
     return out
