@@ -303,6 +303,57 @@ def quantisation_floor(log: Any, model: Any, counts: tuple[int, int]) -> float:
     return float(np.sqrt(rows.sum()))
 
 
+ORACLE_CASES = ("clean", "viscous_arm", "viscous_pendulum", "ripple", "quadratic_drag")
+
+
+def oracle_floor(name: str, seed: int) -> dict[str, float]:
+    """A log's own floor: the held-out ``R`` of the *true* model through the tool's regression, nothing fitted.
+
+    The true rig's inertias (``synthetic.true_rig``) and the planted effect at its planted value (a
+    viscous coefficient, the ripple as its sine-cosine pair, the drag as ``c dtheta_arm*abs(dtheta_arm)``)
+    are evaluated on the log's held-out segment by the fit's own code (``Fitter.evaluate``, the
+    inertias not refitted). What remains is the log's quantisation and differencing noise through the
+    filter: no identification can go below it on that log. Returns ``R`` and its two joints [N m].
+    """
+    import numpy as np
+
+    from furuta_pin import load_model
+    from furuta_pin.identify.base_params import base_parameters
+    from furuta_pin.identify.candidate import CandidateEffect
+    from furuta_pin.identify.effects import EffectContext, registry
+    from furuta_pin.identify.fit import Active, Fitter
+    from furuta_pin.identify.momentum import MomentumRegressor
+    from furuta_pin.identify.regression import RegressionConfig
+    from furuta_pin.identify.segments import prepare_segments
+    from furuta_pin.identify.synthetic import RIPPLE_PHASE, SyntheticSpec, true_rig
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    log = _generate(name, seed)
+    model = load_model(true_rig(SyntheticSpec(param_errors=ERRORS)))
+    regressor = MomentumRegressor(model)
+    bp = base_parameters(model, regressor)
+    prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)
+    ctx = EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])
+    if name == "ripple":
+        amp, k = cases.RIPPLE
+        active = [Active(CandidateEffect(f"sin({k}*theta_arm)"), {})]
+        coeffs = [np.array([amp * np.cos(RIPPLE_PHASE), amp * np.sin(RIPPLE_PHASE)])]
+    elif name == "quadratic_drag":
+        active = [Active(CandidateEffect("dtheta_arm*abs(dtheta_arm)"), {})]
+        coeffs = [np.array([-DRAG])]
+    elif name == "clean":
+        active, coeffs = [], []
+    else:
+        active = [Active(registry()[name], {})]
+        coeffs = [np.array([cases.CASES[name][name]["b"]])]
+    fit = Fitter(ctx, refit_inertia=False).evaluate(active, coeffs)
+    arm, pend = fit.rmse_holdout()
+    return {"R": float(fit.combined_holdout()), "arm": float(arm), "pend": float(pend)}
+
+
 def seed_table(seeds: list[int], simulate: bool, only: tuple[str, ...] = ()) -> dict[str, Any]:
     """Every case of the tests plus the outside ones, per excitation seed: found, errors, floor ratios.
 
@@ -587,6 +638,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--coverage", type=int, default=None, help="calibrate the standard errors on this many seeded logs"
     )
+    parser.add_argument(
+        "--oracle",
+        default=None,
+        help="each log's own floor (the true model, nothing fitted) for these seeds, e.g. 0,1",
+    )
     args = parser.parse_args(argv)
     try:
         durations = [float(v) for v in args.durations.split(",")]
@@ -601,7 +657,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --repeat must be >= 1, got {args.repeat}", file=sys.stderr)
         return 2
     seeds: list[int] = []
-    for flag, text in (("--seeds", args.seeds), ("--steps", args.steps)):
+    for flag, text in (("--seeds", args.seeds), ("--steps", args.steps), ("--oracle", args.oracle)):
         if text is not None:
             try:
                 seeds = [int(v) for v in text.split(",")]
@@ -615,6 +671,16 @@ def main(argv: list[str] | None = None) -> int:
         cov = coverage(args.coverage, 6.0)
         print(table(list(cov), [list(cov.values())]))
         return _written(args.json or RESULTS / "identify_coverage.json", cov)
+    if args.oracle is not None:
+        cases_ = [c for c in ORACLE_CASES if not args.case or c == "clean" or c in args.case]
+        oracle = {str(sd): {c: oracle_floor(c, sd) for c in cases_} for sd in seeds}
+        rows = [
+            [sd, c, v["R"], v["arm"], v["pend"], v["R"] / r["clean"]["R"]]
+            for sd, r in oracle.items()
+            for c, v in r.items()
+        ]
+        print(table(["seed", "case", "R oracle [N m]", "arm", "pendulum", "R / clean's"], rows))
+        return _written(args.json or RESULTS / "identify_oracle.json", oracle)
     if args.steps is not None:
         steps = steps_table(seeds)
         rows = [

@@ -18,7 +18,7 @@ from furuta_pin.identify.candidate import (
 from furuta_pin.identify.effects.base import SimContext
 from furuta_pin.identify.pipeline import IdentifyConfig, identify
 from furuta_pin.identify.synthetic import SyntheticSpec, generate
-from furuta_pin.identify.trace import Traced, _joined, _Term
+from furuta_pin.identify.trace import Traced, _joined, _share_p_value, _Term
 from furuta_pin.model.dynamics import FurutaModel
 
 LOG_SECONDS = 8.0  # [s]
@@ -162,3 +162,16 @@ def test_traced_candidate_reaches_the_floor(planted: tuple[object, object, float
     assert abs(params["c"] - AMPLITUDE) <= Z * se["c"]
     assert not again.unexplained
     assert again.final.rmse_holdout()[0] <= 2.0 * floor
+
+
+@pytest.mark.parametrize(("share", "n"), [(0.35, 13.5), (0.6, 8.0), (0.05, 40.0), (0.93, 13.5)])
+def test_share_p_value_is_the_correlation_t_test(share: float, n: float) -> None:
+    """With one coefficient the share's F-test equals the two-sided t-test of a correlation ``r^2 = share``.
+
+    ``t = r sqrt(n - 1) / sqrt(1 - r^2)`` on ``n - 1`` degrees of freedom (scipy's t distribution, not its F).
+    """
+    from scipy import stats
+
+    t = math.sqrt(share) * math.sqrt(n - 1) / math.sqrt(1 - share)
+    assert _share_p_value(share, 1, n) == pytest.approx(2 * stats.t.sf(t, n - 1), rel=1e-9)
+    assert _share_p_value(0.0, 1, n) == 1.0 and _share_p_value(1.0, 1, n) == 0.0

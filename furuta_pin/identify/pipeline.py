@@ -88,9 +88,10 @@ class Identification:
         """Structure remains: the probe basis, or a traced family, predicts the held-out residual.
 
         A traced family counts when it explains at least :data:`STRUCTURE_THRESHOLD` of one
-        joint's held-out residual power (:mod:`.trace`).
+        joint's held-out residual power and is significant against chance (:mod:`.trace`).
         """
-        traced = bool(self.traced) and self.traced[0].share >= STRUCTURE_THRESHOLD
+        best = self.traced[0] if self.traced else None
+        traced = best is not None and best.significant and best.share >= STRUCTURE_THRESHOLD
         return bool(self.structure_after.unexplained or traced)
 
     def effect_params(self) -> list[tuple[Effect, dict[str, float]]]:

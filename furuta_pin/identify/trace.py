@@ -31,6 +31,15 @@ their own libraries on the raw signals and would need this wrapping around them
 anyway, for a 40-line greedy loop whose result is checked by tests that plant a
 known term.
 
+A trace is *significant* when its held-out share passes an F-test against chance:
+``F = (share / k) / ((1 - share) / (n - k))`` with ``k`` its coefficients and ``n`` the
+held-out segment's independent samples of one joint (``2 B T``, :meth:`.regression.Prepared.n_independent`),
+at :data:`TRACE_ALPHA` divided by the number of (joint, family) traces made. The best of
+twelve traces explains a third of a floor-level residual by chance on a 12 s log (about 13
+independent held-out samples per joint): on seed 5 of ``bench/identify.py --table`` five
+in-library logs at 1.0-1.2 times the floor were flagged by a pendulum term explaining
+32-35 % (docs/identification.md). Significant traces rank first.
+
 Every expression is written in the grammar of ``--candidate``
 (:mod:`.candidate`), so the traced expression is the next thing to try.
 """
@@ -39,7 +48,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import stats
@@ -64,6 +73,7 @@ DELAYS = (1, 2, 3)  # [samples]
 CROSS_TOP = 3  # [-] single terms per family that enter the products
 CONSTANT_FACTOR = 0.2  # [-] a factor whose spread is below this fraction of its RMS is near-constant
 CROSS_MARGIN = 0.05  # [-] held-out share a product must add over the best single family
+TRACE_ALPHA = 0.05  # [-] level of a trace's held-out F-test, divided by the number of traces made
 SIGN_EPS = 0.02  # [rad/s] smooth sign of a rate
 JOINTS = ("arm", "pendulum")
 
@@ -84,6 +94,8 @@ class Traced:
         stderr: the standard error of each coefficient (of a pair: its amplitude's) [N m per unit].
         phases: each term's phase [rad], NaN for a term that is not a sine-cosine pair.
         phase_stderr: the standard error of each phase [rad], NaN where there is none.
+        p_value: the held-out F-test's p-value of the share against chance [-].
+        significant: ``p_value`` below :data:`TRACE_ALPHA` divided by the number of traces made.
     """
 
     joint: str
@@ -96,6 +108,8 @@ class Traced:
     stderr: tuple[float, ...] = ()
     phases: tuple[float, ...] = ()
     phase_stderr: tuple[float, ...] = ()
+    p_value: float = math.nan
+    significant: bool = True
 
     def as_dict(self) -> dict[str, object]:
         """The JSON form of ``residual.traced``."""
@@ -110,6 +124,8 @@ class Traced:
             "stderr": list(self.stderr),
             "phases": [None if math.isnan(p) else p for p in self.phases],
             "phase_stderr": [None if math.isnan(p) else p for p in self.phase_stderr],
+            "p_value": None if math.isnan(self.p_value) else self.p_value,
+            "significant": self.significant,
         }
 
     def text(self) -> str:
@@ -367,6 +383,7 @@ def trace(
                 rh = rh - fh @ cf
                 Afull, cfull = np.hstack([At, ft]), np.concatenate([coef, cf])
             share = 1.0 - float(np.sum(rh**2)) / p0
+            p_value = _share_p_value(share, coef.size, prep.n_independent(yh.size))
             cov = _covariance(prep, Afull, y - Afull @ cfull, j)
             gs = [pool[i][0] for i in chosen]
             terms = _describe(gs, coef, cov)
@@ -387,16 +404,31 @@ def trace(
                     tuple(t.se for t in terms),
                     tuple(t.phase for t in terms),
                     tuple(t.phase_se for t in terms),
+                    p_value,
                 )
             )
+    level = TRACE_ALPHA / max(len(out), 1)
+    out = [replace(r, significant=bool(r.p_value < level)) for r in out]
     out = _ranked([r for r in out if r.share > 0.0])
     for r in out[:top]:
         logger.info("traced %s", r.text())
     return out[:top]
 
 
+def _share_p_value(share: float, k: int, n: float) -> float:
+    """The p-value of a held-out share against chance: ``F = (share / k) / ((1 - share) / (n - k))`` [-]."""
+    if share <= 0:
+        return 1.0
+    if share >= 1:
+        return 0.0
+    dof = max(n - k, 1.0)
+    return float(stats.f.sf((share / k) / ((1.0 - share) / dof), k, dof))
+
+
 def _ranked(found: list[Traced]) -> list[Traced]:
-    """Best share first; a product ranks below the single families unless it explains :data:`CROSS_MARGIN` more.
+    """Significant traces first, then best share; a product below the single families unless it explains more.
+
+    A product needs :data:`CROSS_MARGIN` more share than the best single family to rank by its share.
 
     A product with a near-constant factor (``cos(2 theta_pend)`` of a hanging pendulum)
     explains what its other factor explains: the simpler expression is the trace.
@@ -408,7 +440,7 @@ def _ranked(found: list[Traced]) -> list[Traced]:
         single = max((s.share for s in found if s.joint == r.joint and s.family != "cross"), default=0.0)
         return r.share if r.share >= single + CROSS_MARGIN else r.share - 1.0
 
-    return sorted(found, key=lambda r: -key(r))
+    return sorted(found, key=lambda r: (not r.significant, -key(r)))
 
 
 def _varies(g: _Group) -> bool:
