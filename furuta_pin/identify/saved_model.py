@@ -463,7 +463,9 @@ def write_saved_model(
             "name": "candidate" if isinstance(eff, CandidateEffect) else eff.name,
             "params": {k: float(v) for k, v in params.items()},
             "stderr": {k: se.get(k) for k in params},
-            "units": {k: units.get(k, "N m per unit of the expression") for k in params},
+            "units": {
+                k: units.get(k, "rad" if k == "phase" else "N m per unit of the expression") for k in params
+            },
             "coefficients": [float(x) for x in coeffs],
             "settings": {k: float(v) for k, v in active.settings.items()},
             "model": eff.summary,
