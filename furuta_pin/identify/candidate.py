@@ -49,7 +49,9 @@ __all__ = [
     "CandidateEffect",
     "Expression",
     "interval_values",
+    "PHASE_DECIMALS",
     "Harmonic",
+    "fold_linear",
     "harmonic_form",
     "parse_candidate",
 ]
