@@ -459,7 +459,8 @@ def _print_seed_table(result: dict[str, Any]) -> None:
             for name, r in res["cases"].items()
             if name in OUTSIDE
         ]
-        print(table(["outside case", "traced --candidate", "R_after/F with it"], traced))
+        if traced:
+            print(table(["outside case", "traced --candidate", "R_after/F with it"], traced))
     print("summary per seed (targets: floor <= 0.1 %, in-library R_after/F <= 2, explained >= 0.95):")
     rows = []
     for seed, res in result.items():
