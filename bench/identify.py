@@ -303,13 +303,64 @@ def quantisation_floor(log: Any, model: Any, counts: tuple[int, int]) -> float:
     return float(np.sqrt(rows.sum()))
 
 
-def seed_table(seeds: list[int], simulate: bool, only: list[str] | None = None) -> dict[str, Any]:
+ORACLE_CASES = ("clean", "viscous_arm", "viscous_pendulum", "ripple", "quadratic_drag")
+
+
+def oracle_floor(name: str, seed: int) -> dict[str, float]:
+    """A log's own floor: the held-out ``R`` of the *true* model through the tool's regression, nothing fitted.
+
+    The true rig's inertias (``synthetic.true_rig``) and the planted effect at its planted value (a
+    viscous coefficient, the ripple as its sine-cosine pair, the drag as ``c dtheta_arm*abs(dtheta_arm)``)
+    are evaluated on the log's held-out segment by the fit's own code (``Fitter.evaluate``, the
+    inertias not refitted). What remains is the log's quantisation and differencing noise through the
+    filter: no identification can go below it on that log. Returns ``R`` and its two joints [N m].
+    """
+    import numpy as np
+
+    from furuta_pin import load_model
+    from furuta_pin.identify.base_params import base_parameters
+    from furuta_pin.identify.candidate import CandidateEffect
+    from furuta_pin.identify.effects import EffectContext, registry
+    from furuta_pin.identify.fit import Active, Fitter
+    from furuta_pin.identify.momentum import MomentumRegressor
+    from furuta_pin.identify.regression import RegressionConfig
+    from furuta_pin.identify.segments import prepare_segments
+    from furuta_pin.identify.synthetic import RIPPLE_PHASE, SyntheticSpec, true_rig
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    log = _generate(name, seed)
+    model = load_model(true_rig(SyntheticSpec(param_errors=ERRORS)))
+    regressor = MomentumRegressor(model)
+    bp = base_parameters(model, regressor)
+    prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)
+    ctx = EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])
+    if name == "ripple":
+        amp, k = cases.RIPPLE
+        active = [Active(CandidateEffect(f"sin({k}*theta_arm)"), {})]
+        coeffs = [np.array([amp * np.cos(RIPPLE_PHASE), amp * np.sin(RIPPLE_PHASE)])]
+    elif name == "quadratic_drag":
+        active = [Active(CandidateEffect("dtheta_arm*abs(dtheta_arm)"), {})]
+        coeffs = [np.array([-DRAG])]
+    elif name == "clean":
+        active, coeffs = [], []
+    else:
+        active = [Active(registry()[name], {})]
+        coeffs = [np.array([cases.CASES[name][name]["b"]])]
+    fit = Fitter(ctx, refit_inertia=False).evaluate(active, coeffs)
+    arm, pend = fit.rmse_holdout()
+    return {"R": float(fit.combined_holdout()), "arm": float(arm), "pend": float(pend)}
+
+
+def seed_table(seeds: list[int], simulate: bool, only: tuple[str, ...] = ()) -> dict[str, Any]:
     """Every case of the tests plus the outside ones, per excitation seed: found, errors, floor ratios.
 
     Per seed: the floor ``F`` (the clean log's held-out ``R_after``) relative to the RMS
     command; per case the effects found against the planted ones, ``R_after / F``, the
     explained fraction ``(R_before - R_after) / (R_before - F)`` and the structure flag.
-    ``only`` restricts the cases (the clean twin, which sets ``F``, is always run).
+    ``only``: run these cases (and the clean twin, which gives the floor); empty for all.
     """
     from furuta_pin import get_rig, load_model
     from furuta_pin.identify.pipeline import IdentifyConfig, identify
@@ -323,7 +374,7 @@ def seed_table(seeds: list[int], simulate: bool, only: list[str] | None = None) 
     for seed in seeds:
         rows: dict[str, Any] = {}
         for name in [*cases.CASES, *OUTSIDE]:
-            if only is not None and name != "clean" and name not in only:
+            if only and name != "clean" and name not in only:
                 continue
             log = _generate(name, seed)
             ident = identify(log, model, rig, IdentifyConfig(simulate=simulate))
@@ -345,7 +396,9 @@ def seed_table(seeds: list[int], simulate: bool, only: list[str] | None = None) 
                 again = identify(log, model, rig, IdentifyConfig(simulate=False, candidates=(cand,)))
                 rows[name]["traced"] = cand
                 rows[name]["R_candidate"] = again.final.combined_holdout()
-                rows[name]["found_candidate"] = [a.effect.name for a in again.final.active]
+                rows[name]["found_candidate"] = {
+                    a.effect.name: p for a, p in zip(again.final.active, again.final.params)
+                }
         floor = rows["clean"]["R_after"]
         for r in rows.values():
             r["ratio"] = r["R_after"] / floor
@@ -362,6 +415,14 @@ def seed_table(seeds: list[int], simulate: bool, only: list[str] | None = None) 
             "cases": rows,
         }
     return out
+
+
+def _case_names() -> list[str]:
+    """The case names of ``tests/test_identify_effects.py``."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    return list(cases.CASES)
 
 
 def _print_seed_table(result: dict[str, Any]) -> None:
@@ -416,7 +477,7 @@ def _print_seed_table(result: dict[str, Any]) -> None:
                 f"{worst[1]['ratio']:.3g} ({worst[0]})",
                 f"{low[0]:.3f} ({low[1]})",
                 sum(not v["found_ok"] for v in inside.values()),
-                ", ".join(k for k in OUTSIDE if res["cases"].get(k, {}).get("unexplained")) or "-",
+                ", ".join(k for k in OUTSIDE if k in res["cases"] and res["cases"][k]["unexplained"]) or "-",
                 max(
                     (
                         res["cases"][k].get("ratio_candidate", float("nan"))
@@ -565,17 +626,23 @@ def main(argv: list[str] | None = None) -> int:
         "--seeds", default=None, help="the friction cases with these excitation seeds, e.g. 0,1,2,3"
     )
     parser.add_argument("--json", type=Path, default=None, help="output JSON path")
-    parser.add_argument("--no-sim", action="store_true", help="with --table --seeds: skip the simulations")
     parser.add_argument(
         "--case",
-        default=None,
-        help="with --table --seeds: only these cases, comma-separated (clean always runs)",
+        action="append",
+        default=[],
+        help="with --table --seeds: only these cases (repeatable or comma-separated; the clean twin always runs)",
     )
+    parser.add_argument("--no-sim", action="store_true", help="with --table --seeds: skip the simulations")
     parser.add_argument(
         "--steps", default=None, help="the step-by-step measurement against the reference, for these seeds"
     )
     parser.add_argument(
         "--coverage", type=int, default=None, help="calibrate the standard errors on this many seeded logs"
+    )
+    parser.add_argument(
+        "--oracle",
+        default=None,
+        help="each log's own floor (the true model, nothing fitted) for these seeds, e.g. 0,1",
     )
     args = parser.parse_args(argv)
     try:
@@ -591,7 +658,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --repeat must be >= 1, got {args.repeat}", file=sys.stderr)
         return 2
     seeds: list[int] = []
-    for flag, text in (("--seeds", args.seeds), ("--steps", args.steps)):
+    for flag, text in (("--seeds", args.seeds), ("--steps", args.steps), ("--oracle", args.oracle)):
         if text is not None:
             try:
                 seeds = [int(v) for v in text.split(",")]
@@ -605,6 +672,16 @@ def main(argv: list[str] | None = None) -> int:
         cov = coverage(args.coverage, 6.0)
         print(table(list(cov), [list(cov.values())]))
         return _written(args.json or RESULTS / "identify_coverage.json", cov)
+    if args.oracle is not None:
+        cases_ = [c for c in ORACLE_CASES if not args.case or c == "clean" or c in args.case]
+        oracle = {str(sd): {c: oracle_floor(c, sd) for c in cases_} for sd in seeds}
+        rows = [
+            [sd, c, v["R"], v["arm"], v["pend"], v["R"] / r["clean"]["R"]]
+            for sd, r in oracle.items()
+            for c, v in r.items()
+        ]
+        print(table(["seed", "case", "R oracle [N m]", "arm", "pendulum", "R / clean's"], rows))
+        return _written(args.json or RESULTS / "identify_oracle.json", oracle)
     if args.steps is not None:
         steps = steps_table(seeds)
         rows = [
@@ -614,14 +691,11 @@ def main(argv: list[str] | None = None) -> int:
         ]
         print(table(["seed", "method", "floor (clean)", "coulomb_arm", "lugre_arm"], rows))
         return _written(args.json or RESULTS / "identify_steps.json", steps)
-    only = None if args.case is None else [c.strip() for c in args.case.split(",")]
-    if only is not None:
-        sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-        import test_identify_effects as cases
-
-        unknown = sorted(set(only) - {*cases.CASES, *OUTSIDE})
+    only = tuple(c.strip() for given in args.case for c in given.split(","))
+    if only:
+        unknown = sorted(set(only) - {*_case_names(), *OUTSIDE})
         if unknown or not (args.table and args.seeds is not None):
-            expected = ", ".join([*cases.CASES, *OUTSIDE])
+            expected = ", ".join([*_case_names(), *OUTSIDE])
             what = f"unknown case(s) {', '.join(unknown)}" if unknown else "it needs --table --seeds"
             print(f"error: --case: {what}; expected comma-separated names among {expected}", file=sys.stderr)
             return 2

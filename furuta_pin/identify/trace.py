@@ -31,6 +31,15 @@ their own libraries on the raw signals and would need this wrapping around them
 anyway, for a 40-line greedy loop whose result is checked by tests that plant a
 known term.
 
+A trace is *significant* when its held-out share passes an F-test against chance:
+``F = (share / k) / ((1 - share) / (n - k))`` with ``k`` its coefficients and ``n`` the
+held-out segment's independent samples of one joint (``2 B T``, :meth:`.regression.Prepared.n_independent`),
+at :data:`TRACE_ALPHA` divided by the number of (joint, family) traces made. The best of
+twelve traces explains a third of a floor-level residual by chance on a 12 s log (about 13
+independent held-out samples per joint): on seed 5 of ``bench/identify.py --table`` five
+in-library logs at 1.0-1.2 times the floor were flagged by a pendulum term explaining
+32-35 % (docs/identification.md). Significant traces rank first.
+
 Every expression is written in the grammar of ``--candidate``
 (:mod:`.candidate`), so the traced expression is the next thing to try.
 """
@@ -39,12 +48,13 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import stats
 
-from furuta_pin.identify.candidate import Expression, interval_values
+from furuta_pin.identify.candidate import PHASE_DECIMALS, Expression, fold_linear, interval_values
+from furuta_pin.identify.fit import _sandwich
 from furuta_pin.identify.regression import Prepared
 
 __all__ = ["FAMILIES", "MAX_TERMS", "Traced", "trace"]
@@ -63,6 +73,7 @@ DELAYS = (1, 2, 3)  # [samples]
 CROSS_TOP = 3  # [-] single terms per family that enter the products
 CONSTANT_FACTOR = 0.2  # [-] a factor whose spread is below this fraction of its RMS is near-constant
 CROSS_MARGIN = 0.05  # [-] held-out share a product must add over the best single family
+TRACE_ALPHA = 0.05  # [-] level of a trace's held-out F-test, divided by the number of traces made
 SIGN_EPS = 0.02  # [rad/s] smooth sign of a rate
 JOINTS = ("arm", "pendulum")
 
@@ -80,6 +91,11 @@ class Traced:
         terms: the terms (a pair is written as its amplitude-phase sine).
         share: fraction of the joint's held-out residual power it explains [-].
         candidate: the text to pass to ``--candidate``, or None.
+        stderr: the standard error of each coefficient (of a pair: its amplitude's) [N m per unit].
+        phases: each term's phase [rad], NaN for a term that is not a sine-cosine pair.
+        phase_stderr: the standard error of each phase [rad], NaN where there is none.
+        p_value: the held-out F-test's p-value of the share against chance [-].
+        significant: ``p_value`` below :data:`TRACE_ALPHA` divided by the number of traces made.
     """
 
     joint: str
@@ -89,6 +105,11 @@ class Traced:
     terms: tuple[str, ...]
     share: float
     candidate: str | None
+    stderr: tuple[float, ...] = ()
+    phases: tuple[float, ...] = ()
+    phase_stderr: tuple[float, ...] = ()
+    p_value: float = math.nan
+    significant: bool = True
 
     def as_dict(self) -> dict[str, object]:
         """The JSON form of ``residual.traced``."""
@@ -100,6 +121,11 @@ class Traced:
             "terms": list(self.terms),
             "share": self.share,
             "candidate": self.candidate,
+            "stderr": list(self.stderr),
+            "phases": [None if math.isnan(p) else p for p in self.phases],
+            "phase_stderr": [None if math.isnan(p) else p for p in self.phase_stderr],
+            "p_value": None if math.isnan(self.p_value) else self.p_value,
+            "significant": self.significant,
         }
 
     def text(self) -> str:
@@ -220,22 +246,64 @@ def _omp(
     return chosen, coef[: coef.size - nf] if nf else coef, rss
 
 
-def _describe(groups: list[_Group], coef: np.ndarray) -> tuple[list[str], list[float]]:
-    """Terms and their coefficients; a sine-cosine pair becomes ``A sin(k x + phase)``."""
-    terms, cs = [], []
+@dataclass(frozen=True)
+class _Term:
+    """One described term: its text, coefficient (amplitude), phase and their standard errors."""
+
+    text: str
+    coef: float
+    se: float
+    phase: float = math.nan
+    phase_se: float = math.nan
+
+
+def _describe(groups: list[_Group], coef: np.ndarray, cov: np.ndarray) -> list[_Term]:
+    """Terms and their coefficients; a sine-cosine pair ``a sin + b cos`` becomes ``A sin(k x + phase)``.
+
+    ``cov``: the coefficients' covariance; the amplitude's and the phase's standard errors are
+    its projections on their gradients, ``(a, b) / A`` and ``(-b, a) / A^2`` (first order).
+    """
+    out = []
     i = 0
     for g in groups:
-        c = coef[i : i + len(g.texts)]
-        i += len(g.texts)
+        m = len(g.texts)
+        c, C = coef[i : i + m], cov[i : i + m, i : i + m]
+        i += m
         if g.harmonic is not None:
             var, k = g.harmonic
             amp, phase = float(math.hypot(c[0], c[1])), float(math.atan2(c[1], c[0]))
-            terms.append(f"sin({k}*{var} + {phase:.4g})")
-            cs.append(amp)
+            ga = np.array([c[0], c[1]]) / amp if amp > 0 else np.zeros(2)
+            gp = np.array([-c[1], c[0]]) / amp**2 if amp > 0 else np.zeros(2)
+            se_a, se_p = (float(np.sqrt(max(float(v @ C @ v), 0.0))) for v in (ga, gp))
+            out.append(_Term(f"sin({fold_linear(k, var, phase, PHASE_DECIMALS)})", amp, se_a, phase, se_p))
         else:
-            terms.append(g.texts[0])
-            cs.append(float(c[0]))
-    return terms, cs
+            out.append(_Term(g.texts[0], float(c[0]), float(np.sqrt(max(float(C[0, 0]), 0.0)))))
+    return out
+
+
+def _joined(terms: list[_Term]) -> str:
+    """The expression with the first coefficient factored out, folded: ``a + 0.5*(b) - 0.2*(c)``."""
+    head, c0 = terms[0].text, terms[0].coef
+    if c0 == 0:
+        return head
+    tail = []
+    for t in terms[1:]:
+        r = float(_fmt(t.coef / c0))
+        tail.append(f" {'-' if r < 0 else '+'} {_fmt(abs(r))}*({t.text})")
+    return head + "".join(tail)
+
+
+def _covariance(prep: Prepared, A: np.ndarray, r: np.ndarray, joint: int) -> np.ndarray:
+    """The coefficients' covariance of one joint's least squares ``y = A c + r`` (the fit's sandwich).
+
+    The rows are one joint's; they are placed on that joint's rows of the two-joint layout
+    the fit's Newey-West estimate (:func:`.fit._sandwich`) takes, the other joint's rows zero.
+    """
+    m, p = A.shape
+    A2, r2 = np.zeros((2 * m, p)), np.zeros(2 * m)
+    A2[joint::2], r2[joint::2] = A, r
+    ginv = np.linalg.pinv(A.T @ A)
+    return _sandwich(A2, r2, ginv, prep)
 
 
 def trace(
@@ -306,30 +374,61 @@ def trace(
             if not chosen or (family == "cross" and pool[chosen[0]][0].family != "cross"):
                 continue
             Ah = np.hstack([pool[i][2] for i in chosen])
+            At = np.hstack([pool[i][1] for i in chosen])
             rh = yh - Ah @ coef
+            Afull, cfull = At, coef
             if ft is not None:
                 # the free columns' held-out part, refitted on the training rows with the terms
-                At = np.hstack([pool[i][1] for i in chosen])
-                rh = rh - fh @ _lstsq(ft, y - At @ coef)
+                cf = _lstsq(ft, y - At @ coef)
+                rh = rh - fh @ cf
+                Afull, cfull = np.hstack([At, ft]), np.concatenate([coef, cf])
             share = 1.0 - float(np.sum(rh**2)) / p0
+            p_value = _share_p_value(share, coef.size, prep.n_independent(yh.size))
+            cov = _covariance(prep, Afull, y - Afull @ cfull, j)
             gs = [pool[i][0] for i in chosen]
-            terms, cs = _describe(gs, coef)
+            terms = _describe(gs, coef, cov)
             if any(g.delay for g in gs):
-                expression, candidate = " + ".join(terms), None
+                expression, candidate = " + ".join(t.text for t in terms), None
             else:
-                expression = terms[0] + "".join(
-                    f" + {_fmt(c / cs[0])}*({t})" for t, c in zip(terms[1:], cs[1:]) if cs[0] != 0
-                )
+                expression = _joined(terms)
                 candidate = f"{joint}: {expression}"
-            out.append(Traced(joint, family, expression, tuple(cs), tuple(terms), share, candidate))
+            out.append(
+                Traced(
+                    joint,
+                    family,
+                    expression,
+                    tuple(t.coef for t in terms),
+                    tuple(t.text for t in terms),
+                    share,
+                    candidate,
+                    tuple(t.se for t in terms),
+                    tuple(t.phase for t in terms),
+                    tuple(t.phase_se for t in terms),
+                    p_value,
+                )
+            )
+    level = TRACE_ALPHA / max(len(out), 1)
+    out = [replace(r, significant=bool(r.p_value < level)) for r in out]
     out = _ranked([r for r in out if r.share > 0.0])
     for r in out[:top]:
         logger.info("traced %s", r.text())
     return out[:top]
 
 
+def _share_p_value(share: float, k: int, n: float) -> float:
+    """The p-value of a held-out share against chance: ``F = (share / k) / ((1 - share) / (n - k))`` [-]."""
+    if share <= 0:
+        return 1.0
+    if share >= 1:
+        return 0.0
+    dof = max(n - k, 1.0)
+    return float(stats.f.sf((share / k) / ((1.0 - share) / dof), k, dof))
+
+
 def _ranked(found: list[Traced]) -> list[Traced]:
-    """Best share first; a product ranks below the single families unless it explains :data:`CROSS_MARGIN` more.
+    """Significant traces first, then best share; a product below the single families unless it explains more.
+
+    A product needs :data:`CROSS_MARGIN` more share than the best single family to rank by its share.
 
     A product with a near-constant factor (``cos(2 theta_pend)`` of a hanging pendulum)
     explains what its other factor explains: the simpler expression is the trace.
@@ -341,7 +440,7 @@ def _ranked(found: list[Traced]) -> list[Traced]:
         single = max((s.share for s in found if s.joint == r.joint and s.family != "cross"), default=0.0)
         return r.share if r.share >= single + CROSS_MARGIN else r.share - 1.0
 
-    return sorted(found, key=lambda r: -key(r))
+    return sorted(found, key=lambda r: (not r.significant, -key(r)))
 
 
 def _varies(g: _Group) -> bool:
