@@ -101,15 +101,6 @@ def _check_back(truth: dict[str, dict[str, float]], final, se) -> int:  # noqa: 
     return checked
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "known defect of the fit, measured by bench/roundtrip_causes.py: the free rest reactions are projected"
-        " out down to 1e-6 of the largest singular value (42-54 directions on this 8 s log) while the F-test"
-        " and the standard errors count 7-9, and the rest detector flags moving intervals (median 0.068 rad/s);"
-        " viscous_arm b comes back 3.5-9 standard errors off on four of six seeds (z -4.18 on seed 2)"
-    ),
-)
 def test_mechanical_effects_come_back_and_save(tmp_path: Path) -> None:
     """Eight effects simulated by the plant's components are identified back within their Bonferroni intervals.
 

@@ -59,6 +59,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import signal
 from scipy.optimize import lsq_linear
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext
@@ -203,33 +204,89 @@ def _params_se(active: Active, c: np.ndarray, cov: np.ndarray) -> dict[str, floa
     }
 
 
-HAC_SPAN = 2.0  # [1 / f_c] the lags of the residual's autocovariance kept by the sandwich, in filter periods
+NOISE_EXPONENT = (
+    4.0  # [-] the unfiltered error density rises as f^NOISE_EXPONENT (quantisation, twice differentiated)
+)
+KERNEL_TAIL = 1e-12  # [-] the filtered-noise autocovariance is cut where it falls below this of its peak
 
 
-def _sandwich(A: np.ndarray, r: np.ndarray, ginv: np.ndarray, prep: Any) -> np.ndarray:
-    """Covariance of the least-squares solution with the filtered residual's autocorrelation (Newey-West).
+def noise_kernel(prep: Any) -> np.ndarray:
+    """Autocovariance of the filtered residual per unit error level, lags ``-L..L``, (2 L + 1,).
 
-    ``Cov = (A^T A)^-1 S (A^T A)^-1`` with ``S = sum_l w_l Gamma_l`` the autocovariance of the
-    per-interval scores ``s_t = sum_joints a_t r_t`` up to ``L = HAC_SPAN / (f_c Ts)``
-    lags, with Bartlett weights ``w_l = 1 - l / (L + 1)``. The filter ``F`` correlates the
-    residual over about ``1 / f_c``; the residual is neither white (quantisation rises with
-    frequency) nor of constant variance (friction cases), so ``sigma^2 (A^T A)^-1``, even
-    with an independent-sample count, misstates the covariance (3x too wide on viscous
-    friction, ``bench/identify.py --coverage``); the sandwich's 95 % intervals cover the true
-    value at about the nominal rate there (docs/identification.md).
+    The unfiltered interval error's density is taken as ``(f / f_c)^NOISE_EXPONENT``:
+    encoder quantisation (the floor) is white in the angles, and the momentum balance
+    differentiates the angle twice (rate, then the momentum's difference), so its density
+    rises as ``f^4``. The filtered error's density is ``|H(f)|^4 (f / f_c)^NOISE_EXPONENT``
+    (``H`` one pass of ``F``, which runs forward and backward), and ``c`` its inverse
+    transform: inside a segment ``Cov(F e) = sigma^2 K`` with ``K`` the Toeplitz matrix of ``c``.
+    """
+    nfft = 1 << int(np.ceil(np.log2(64.0 / (prep.config.cutoff * prep.ts))))
+    f = np.fft.rfftfreq(nfft, prep.ts)
+    _, h = signal.sosfreqz(prep.sos, worN=f, fs=1.0 / prep.ts)
+    density = np.abs(h) ** 4 * (f / prep.config.cutoff) ** NOISE_EXPONENT
+    c = np.fft.irfft(density, nfft)
+    c = np.concatenate((c[nfft // 2 + 1 :], c[: nfft // 2 + 1]))
+    mid = c.size // 2
+    keep = np.flatnonzero(np.abs(c) > KERNEL_TAIL * c[mid])
+    half = int(max(mid - keep.min(), keep.max() - mid))
+    out: np.ndarray = c[mid - half : mid + half + 1]
+    return out
+
+
+def kernel_apply(c: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``K X`` for the Toeplitz ``K`` of the symmetric kernel ``c`` on the rows of ``X`` (m, k)."""
+    if X.shape[0] == 0 or X.shape[1] == 0:
+        return np.zeros_like(X)
+    out: np.ndarray = signal.fftconvolve(X, c[:, None], mode="same", axes=0)
+    return out
+
+
+def kernel_trace(c: np.ndarray, m: int) -> tuple[float, float]:
+    """``(tr K, tr K^2)`` of the ``m x m`` Toeplitz matrix of ``c``."""
+    half = c.size // 2
+    lags = np.abs(np.arange(-half, half + 1))
+    w = np.maximum(m - lags, 0)
+    return float(m * c[half]), float(np.sum(w * c**2))
+
+
+def _filtered_noise_cov(
+    A: np.ndarray, r: np.ndarray, ginv: np.ndarray, c: np.ndarray, t_joint: tuple[float, float]
+) -> np.ndarray:
+    """Covariance of the least-squares solution for the filter's own correlation of the residual.
+
+    Model: the unfiltered interval error of joint ``j`` is white within the filter's band,
+    variance ``sigma_j^2``; the filtered, rest-projected residual is then ``P F e`` with
+    ``Cov = sigma_j^2 P K P`` (``K`` the Toeplitz matrix of :func:`noise_kernel`), and
+    ``Cov(x) = G^-1 (sum_j sigma_j^2 A_j^T K A_j) G^-1`` (``G = A^T A``, ``A = P A``
+    already projected, ``A_j`` its rows of joint ``j``). ``sigma_j^2`` solve the two
+    expected residual sums of squares, ``E[r_j^T r_j] = sigma_j^2 (t_j - 2 tr(G^-1 B_j)) +
+    sum_k sigma_k^2 tr(G^-1 B_k G^-1 A_j^T A_j)`` with ``B_j = A_j^T K A_j`` and ``t_j =
+    tr(P_j K P_j)``: every fitted parameter and every projected rest direction is counted
+    by the share of the filtered noise it removes (a direction near the top of the
+    filtered impulses' spectrum counts one sample, a nearly null one nothing).
     """
     p = A.shape[1]
     if p == 0:
         return np.zeros((0, 0))
-    m = A.shape[0] // 2
-    scores = (A * r[:, None]).reshape(m, 2, p).sum(axis=1)
-    span = int(round(HAC_SPAN / (prep.config.cutoff * prep.ts)))
-    span = min(span, m - 1)
-    S = scores.T @ scores
-    for lag in range(1, span + 1):
-        g = scores[lag:].T @ scores[:-lag]
-        S += (1.0 - lag / (span + 1.0)) * (g + g.T)
-    out: np.ndarray = ginv @ S @ ginv
+    rows = [A[0::2], A[1::2]]
+    res = [r[0::2], r[1::2]]
+    B = [Aj.T @ kernel_apply(c, Aj) for Aj in rows]
+    AA = [Aj.T @ Aj for Aj in rows]
+    coef = np.zeros((2, 2))
+    for j in range(2):
+        for k in range(2):
+            coef[j, k] = float(np.trace(ginv @ B[k] @ ginv @ AA[j]))
+        coef[j, j] += t_joint[j] - 2.0 * float(np.trace(ginv @ B[j]))
+    rss = np.array([float(x @ x) for x in res])
+    try:
+        sig2 = np.linalg.solve(coef, rss)
+    except np.linalg.LinAlgError:
+        sig2 = rss / np.maximum(np.diag(coef), 1e-300)
+    if np.any(sig2 < 0):  # few samples per parameter: the joint-wise estimate
+        sig2 = rss / np.maximum(np.diag(coef), 1e-300)
+    sig2 = np.maximum(sig2, 0.0)
+    mid = sig2[0] * B[0] + sig2[1] * B[1]
+    out: np.ndarray = ginv @ mid @ ginv
     return out
 
 
@@ -320,7 +377,9 @@ class Fitter:
         res["holdout"] = (yy - A1 @ dbeta - A2 @ c).reshape(-1, 2)
         W, ginv, A = cov
         nw = W.shape[1]
-        cov_x = _sandwich(A, res["train"].reshape(-1), ginv, self.ctx.prepared)
+        cov_x = _filtered_noise_cov(
+            A, res["train"].reshape(-1), ginv, self.kernel, self.noise_traces(react, rkey, "train")
+        )
         beta_se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", W, cov_x[:nw, :nw], W), 0.0))
         coeffs, params, coeff_cov, params_se = [], [], [], []
         i = 0
@@ -458,25 +517,56 @@ class Fitter:
             o = None if o is None else o - Q @ (Q.T @ o)
         return E, o
 
-    def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
-        """Independent samples of ``seg`` that the free reactions of ``active`` remove (both joints) [-].
+    @property
+    def kernel(self) -> np.ndarray:
+        """The filtered-noise autocovariance of this log's residual filter (:func:`noise_kernel`)."""
+        if "kernel" not in self._cache:
+            self._cache["kernel"] = (noise_kernel(self.ctx.prepared), None, None)  # type: ignore[assignment]
+        return self._cache["kernel"][0]  # type: ignore[return-value]
 
-        ``2 B`` per second of reaction intervals (``B`` the filter's noise bandwidth),
-        at least one per run of consecutive intervals: a rest shorter than the
-        filter's resolution still removes one.
+    def _rest_kernel(self, react: np.ndarray | None, rkey: bytes | None, seg: str) -> tuple[float, float]:
+        """``(tr(P K P), tr((P K P)^2))`` of the arm rows of ``seg`` (cached per rest set)."""
+        m = self._phi[seg].shape[0]
+        c = self.kernel
+        tk, tk2 = kernel_trace(c, m)
+        if react is None:
+            return tk, tk2
+        key = ("rkernel", rkey, seg)
+        if key not in self._cache:
+            Qa = self._reaction_basis(react, rkey, seg)[0::2]
+            KQ = kernel_apply(c, Qa)
+            QKQ = Qa.T @ KQ
+            t = tk - float(np.trace(QKQ))
+            t2 = tk2 - 2.0 * float(np.sum(KQ * KQ)) + float(np.sum(QKQ * QKQ))
+            self._cache[key] = ((t, t2), None, None)  # type: ignore[assignment]
+        return self._cache[key][0]  # type: ignore[return-value]
+
+    def noise_traces(self, react: np.ndarray | None, rkey: bytes | None, seg: str) -> tuple[float, float]:
+        """``tr(P_j K P_j)`` of the arm and the pendulum rows of ``seg``: the filtered noise the rows keep."""
+        m = self._phi[seg].shape[0]
+        return self._rest_kernel(react, rkey, seg)[0], kernel_trace(self.kernel, m)[0]
+
+    def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
+        """Independent samples of ``seg`` that the free reactions of ``active`` remove (arm rows) [-].
+
+        Every projected direction counts by the filtered noise it removes: with ``P`` the
+        projection and ``K`` the filtered noise's covariance (:func:`noise_kernel`), the arm
+        rows hold ``nu = tr(P K P)^2 / tr((P K P)^2)`` independent samples (Satterthwaite),
+        ``nu_0`` without the rests; the rests remove the share ``1 - nu / nu_0`` of the
+        segment's ``2 B T`` (:meth:`.regression.Prepared.n_independent`). A direction along
+        the top of the filtered impulses' spectrum removes one sample, a nearly null one
+        (the relative singular values down to :data:`REACTION_RCOND`) almost nothing.
         """
         react = self._reaction(active)
         if react is None:
             return 0.0
-        prep = self.ctx.prepared
-        kept = prep.kept(seg)
-        idx = react[(react >= kept.min()) & (react <= kept.max())] if kept.size else react[:0]
-        if idx.size == 0:
-            return 0.0
-        starts = np.flatnonzero(np.diff(idx) > 1) + 1
-        lengths = np.diff(np.concatenate(([0], starts, [idx.size])))
-        per = 2.0 * prep.noise_bandwidth * prep.ts
-        return float(np.sum(np.maximum(lengths * per, 1.0)))
+        m = self._phi[seg].shape[0]
+        t0, t20 = kernel_trace(self.kernel, m)
+        t, t2 = self._rest_kernel(react, react.tobytes(), seg)
+        if t2 <= 0:
+            return float(self.ctx.prepared.n_independent(m))
+        share = 1.0 - (t * t / t2) / (t0 * t0 / t20)
+        return float(max(share, 0.0) * self.ctx.prepared.n_independent(m))
 
     def _reaction(self, active: list[Active]) -> np.ndarray | None:
         idx = [a.effect.reaction_intervals(self.ctx) for a in active]
