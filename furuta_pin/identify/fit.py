@@ -204,27 +204,33 @@ def _params_se(active: Active, c: np.ndarray, cov: np.ndarray) -> dict[str, floa
     }
 
 
-NOISE_EXPONENT = (
-    4.0  # [-] the unfiltered error density rises as f^NOISE_EXPONENT (quantisation, twice differentiated)
-)
+NOISE_EXPONENTS = (0.0, 4.0)  # [-] the unfiltered error density: a white part and a part rising as f^4
 KERNEL_TAIL = 1e-12  # [-] the filtered-noise autocovariance is cut where it falls below this of its peak
+SHAPE_BAND = 2.0  # [f_c] the residual's periodogram below this frequency fixes the density's shape
 
 
-def noise_kernel(prep: Any) -> np.ndarray:
-    """Autocovariance of the filtered residual per unit error level, lags ``-L..L``, (2 L + 1,).
+def filtered_density(prep: Any, f: np.ndarray, exponent: float) -> np.ndarray:
+    """Density of the filtered residual for an unfiltered density ``(f / f_c)^exponent``: ``|H|^4 (f / f_c)^exponent``.
 
-    The unfiltered interval error's density is taken as ``(f / f_c)^NOISE_EXPONENT``:
-    encoder quantisation (the floor) is white in the angles, and the momentum balance
-    differentiates the angle twice (rate, then the momentum's difference), so its density
-    rises as ``f^4``. The filtered error's density is ``|H(f)|^4 (f / f_c)^NOISE_EXPONENT``
-    (``H`` one pass of ``F``, which runs forward and backward), and ``c`` its inverse
-    transform: inside a segment ``Cov(F e) = sigma^2 K`` with ``K`` the Toeplitz matrix of ``c``.
+    ``H`` is one pass of the residual filter ``F`` (which runs forward and backward).
+    """
+    _, h = signal.sosfreqz(prep.sos, worN=f, fs=1.0 / prep.ts)
+    out: np.ndarray = np.abs(h) ** 4 * (f / prep.config.cutoff) ** exponent
+    return out
+
+
+def noise_kernel(prep: Any, exponent: float) -> np.ndarray:
+    """Autocovariance of the filtered residual for the unfiltered density ``(f / f_c)^exponent``, lags ``-L..L``.
+
+    Two densities span the model of the interval error: encoder quantisation (the
+    floor) is white in the angles, and the momentum balance differentiates the angle
+    twice (rate, then the momentum's difference), so its density rises as ``f^4``;
+    what the model lacks or misstates (friction near a reversal, a spring) is slow and
+    is taken as white. ``c`` is the inverse transform of :func:`filtered_density`: inside
+    a segment ``Cov(F e) = sigma^2 K`` with ``K`` the Toeplitz matrix of ``c``.
     """
     nfft = 1 << int(np.ceil(np.log2(64.0 / (prep.config.cutoff * prep.ts))))
-    f = np.fft.rfftfreq(nfft, prep.ts)
-    _, h = signal.sosfreqz(prep.sos, worN=f, fs=1.0 / prep.ts)
-    density = np.abs(h) ** 4 * (f / prep.config.cutoff) ** NOISE_EXPONENT
-    c = np.fft.irfft(density, nfft)
+    c = np.fft.irfft(filtered_density(prep, np.fft.rfftfreq(nfft, prep.ts), exponent), nfft)
     c = np.concatenate((c[nfft // 2 + 1 :], c[: nfft // 2 + 1]))
     mid = c.size // 2
     keep = np.flatnonzero(np.abs(c) > KERNEL_TAIL * c[mid])
@@ -249,34 +255,69 @@ def kernel_trace(c: np.ndarray, m: int) -> tuple[float, float]:
     return float(m * c[half]), float(np.sum(w * c**2))
 
 
+def density_shape(prep: Any, r: np.ndarray) -> np.ndarray:
+    """Shares of the :data:`NOISE_EXPONENTS` densities in one joint's filtered residual ``r`` (m,), summing to 1.
+
+    Non-negative least squares of the residual's periodogram below :data:`SHAPE_BAND`
+    ``f_c`` on the filtered densities (:func:`filtered_density`), each scaled to unit
+    variance, so that a weight is that part's share of the filtered residual's variance.
+    A residual without power in the band is taken as quantisation alone.
+    """
+    from scipy.optimize import nnls
+
+    fallback = np.zeros(len(NOISE_EXPONENTS))
+    fallback[-1] = 1.0
+    m = r.size
+    nfft = 1 << int(np.ceil(np.log2(max(2 * m, 16))))
+    f = np.fft.rfftfreq(nfft, prep.ts)
+    band = (f > 0) & (f <= SHAPE_BAND * prep.config.cutoff)
+    pgram = np.abs(np.fft.rfft(r, nfft)) ** 2
+    if not np.any(band) or not np.any(pgram[band] > 0):
+        return fallback
+    cols = []
+    for e in NOISE_EXPONENTS:
+        k = noise_kernel(prep, e)
+        cols.append(filtered_density(prep, f[band], e) / k[k.size // 2])
+    X = np.stack(cols, axis=1)
+    scale = X.max(axis=0)
+    w, _ = nnls(X / scale, pgram[band] / pgram[band].max())
+    w = w / scale
+    total = float(np.sum(w))
+    if not total > 0:
+        return fallback
+    out: np.ndarray = w / total
+    return out
+
+
 def _filtered_noise_cov(
-    A: np.ndarray, r: np.ndarray, ginv: np.ndarray, c: np.ndarray, t_joint: tuple[float, float]
+    A: np.ndarray, r: np.ndarray, ginv: np.ndarray, kernels: list[np.ndarray], traces: list[float]
 ) -> np.ndarray:
     """Covariance of the least-squares solution for the filter's own correlation of the residual.
 
-    Model: the unfiltered interval error of joint ``j`` is white within the filter's band,
-    variance ``sigma_j^2``; the filtered, rest-projected residual is then ``P F e`` with
-    ``Cov = sigma_j^2 P K P`` (``K`` the Toeplitz matrix of :func:`noise_kernel`), and
-    ``Cov(x) = G^-1 (sum_j sigma_j^2 A_j^T K A_j) G^-1`` (``G = A^T A``, ``A = P A``
+    Model: the unfiltered interval error of joint ``j`` has the density shape of
+    ``kernels[j]`` (:func:`density_shape` of the residual) and an unknown level
+    ``sigma_j^2``; the filtered, rest-projected residual is then ``P F e`` with
+    ``Cov = sigma_j^2 P K_j P`` (``K_j`` the Toeplitz matrix of the kernel), and
+    ``Cov(x) = G^-1 (sum_j sigma_j^2 A_j^T K_j A_j) G^-1`` (``G = A^T A``, ``A = P A``
     already projected, ``A_j`` its rows of joint ``j``). ``sigma_j^2`` solve the two
     expected residual sums of squares, ``E[r_j^T r_j] = sigma_j^2 (t_j - 2 tr(G^-1 B_j)) +
-    sum_k sigma_k^2 tr(G^-1 B_k G^-1 A_j^T A_j)`` with ``B_j = A_j^T K A_j`` and ``t_j =
-    tr(P_j K P_j)``: every fitted parameter and every projected rest direction is counted
-    by the share of the filtered noise it removes (a direction near the top of the
-    filtered impulses' spectrum counts one sample, a nearly null one nothing).
+    sum_k sigma_k^2 tr(G^-1 B_k G^-1 A_j^T A_j)`` with ``B_j = A_j^T K_j A_j`` and ``t_j =
+    tr(P_j K_j P_j)`` (``traces[j]``): every fitted parameter and every projected rest
+    direction is counted by the share of the filtered noise it removes (a direction near
+    the top of the filtered impulses' spectrum counts one sample, a nearly null one nothing).
     """
     p = A.shape[1]
     if p == 0:
         return np.zeros((0, 0))
     rows = [A[0::2], A[1::2]]
     res = [r[0::2], r[1::2]]
-    B = [Aj.T @ kernel_apply(c, Aj) for Aj in rows]
+    B = [Aj.T @ kernel_apply(c, Aj) for Aj, c in zip(rows, kernels)]
     AA = [Aj.T @ Aj for Aj in rows]
     coef = np.zeros((2, 2))
     for j in range(2):
         for k in range(2):
             coef[j, k] = float(np.trace(ginv @ B[k] @ ginv @ AA[j]))
-        coef[j, j] += t_joint[j] - 2.0 * float(np.trace(ginv @ B[j]))
+        coef[j, j] += float(traces[j]) - 2.0 * float(np.trace(ginv @ B[j]))
     rss = np.array([float(x @ x) for x in res])
     try:
         sig2 = np.linalg.solve(coef, rss)
@@ -377,9 +418,8 @@ class Fitter:
         res["holdout"] = (yy - A1 @ dbeta - A2 @ c).reshape(-1, 2)
         W, ginv, A = cov
         nw = W.shape[1]
-        cov_x = _filtered_noise_cov(
-            A, res["train"].reshape(-1), ginv, self.kernel, self.noise_traces(react, rkey, "train")
-        )
+        kernels, traces = self.noise_model(react, rkey, res["train"])
+        cov_x = _filtered_noise_cov(A, res["train"].reshape(-1), ginv, kernels, traces)
         beta_se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", W, cov_x[:nw, :nw], W), 0.0))
         coeffs, params, coeff_cov, params_se = [], [], [], []
         i = 0
@@ -517,21 +557,23 @@ class Fitter:
             o = None if o is None else o - Q @ (Q.T @ o)
         return E, o
 
-    @property
-    def kernel(self) -> np.ndarray:
-        """The filtered-noise autocovariance of this log's residual filter (:func:`noise_kernel`)."""
-        if "kernel" not in self._cache:
-            self._cache["kernel"] = (noise_kernel(self.ctx.prepared), None, None)  # type: ignore[assignment]
-        return self._cache["kernel"][0]  # type: ignore[return-value]
+    def kernel(self, exponent: float = NOISE_EXPONENTS[-1]) -> np.ndarray:
+        """The filtered-noise autocovariance of this log's residual filter (:func:`noise_kernel`, cached)."""
+        key = ("kernel", exponent)
+        if key not in self._cache:
+            self._cache[key] = (noise_kernel(self.ctx.prepared, exponent), None, None)  # type: ignore[assignment]
+        return self._cache[key][0]  # type: ignore[return-value]
 
-    def _rest_kernel(self, react: np.ndarray | None, rkey: bytes | None, seg: str) -> tuple[float, float]:
+    def _rest_kernel(
+        self, react: np.ndarray | None, rkey: bytes | None, seg: str, exponent: float = NOISE_EXPONENTS[-1]
+    ) -> tuple[float, float]:
         """``(tr(P K P), tr((P K P)^2))`` of the arm rows of ``seg`` (cached per rest set)."""
         m = self._phi[seg].shape[0]
-        c = self.kernel
+        c = self.kernel(exponent)
         tk, tk2 = kernel_trace(c, m)
         if react is None:
             return tk, tk2
-        key = ("rkernel", rkey, seg)
+        key = ("rkernel", rkey, seg, exponent)
         if key not in self._cache:
             Qa = self._reaction_basis(react, rkey, seg)[0::2]
             KQ = kernel_apply(c, Qa)
@@ -541,10 +583,30 @@ class Fitter:
             self._cache[key] = ((t, t2), None, None)  # type: ignore[assignment]
         return self._cache[key][0]  # type: ignore[return-value]
 
-    def noise_traces(self, react: np.ndarray | None, rkey: bytes | None, seg: str) -> tuple[float, float]:
-        """``tr(P_j K P_j)`` of the arm and the pendulum rows of ``seg``: the filtered noise the rows keep."""
-        m = self._phi[seg].shape[0]
-        return self._rest_kernel(react, rkey, seg)[0], kernel_trace(self.kernel, m)[0]
+    def noise_model(
+        self, react: np.ndarray | None, rkey: bytes | None, residual: np.ndarray
+    ) -> tuple[list[np.ndarray], list[float]]:
+        """Per joint, the kernel of the training residual's density and ``tr(P_j K_j P_j)``.
+
+        The density is the mix of :data:`NOISE_EXPONENTS` that :func:`density_shape` reads
+        from the residual ``(m, 2)``; the trace is the filtered noise the joint's rows keep.
+        """
+        m = self._phi["train"].shape[0]
+        parts = [self.kernel(e) for e in NOISE_EXPONENTS]
+        half = max(c.size for c in parts) // 2
+        kernels, traces = [], []
+        for j in range(2):
+            w = density_shape(self.ctx.prepared, residual[:, j])
+            c = np.zeros(2 * half + 1)
+            t = 0.0
+            for wi, ci, e in zip(w, parts, NOISE_EXPONENTS):
+                h, unit = ci.size // 2, ci[ci.size // 2]
+                c[half - h : half + h + 1] += wi * ci / unit
+                tr = self._rest_kernel(react, rkey, "train", e)[0] if j == 0 else kernel_trace(ci, m)[0]
+                t += wi * tr / unit
+            kernels.append(c)
+            traces.append(t)
+        return kernels, traces
 
     def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
         """Independent samples of ``seg`` that the free reactions of ``active`` remove (arm rows) [-].
@@ -561,7 +623,7 @@ class Fitter:
         if react is None:
             return 0.0
         m = self._phi[seg].shape[0]
-        t0, t20 = kernel_trace(self.kernel, m)
+        t0, t20 = kernel_trace(self.kernel(), m)
         t, t2 = self._rest_kernel(react, react.tobytes(), seg)
         if t2 <= 0:
             return float(self.ctx.prepared.n_independent(m))
