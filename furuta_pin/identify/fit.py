@@ -33,21 +33,20 @@ impulses of the arm rows at those intervals (:meth:`Fitter._reaction_basis`), on
 training and the held-out segment alike. Whatever the arm row holds in a stuck
 interval (the reaction, the smoother's spread of the stop, a wrong friction sign
 near the reversal) then leaves no trace in the residual, and the remaining rows are
-fitted as before. The projection removes about ``2 B`` independent samples per second
-of rest (at least one per rest), counted as parameters by the selection's F-test
-(:meth:`Fitter.reaction_dof`). On the Coulomb log of ``tests/test_identify_effects.py``
+fitted as before. The projection's removed samples are counted as parameters by the
+selection's F-test (:meth:`Fitter.reaction_dof`). On the Coulomb log of ``tests/test_identify_effects.py``
 the held-out error after the fit went from 2.6e-4 N m (the reaction written from the
 momentum with the arm's rate set to zero) to 3.7e-5 N m, at 1.3 times the clean twin's
 floor (docs/identification.md, "Stuck intervals and the Coulomb fit").
 
 The directions projected out are those of the filtered impulses with a singular value
-above :data:`REACTION_RCOND` of the largest. The filtered impulses of neighbouring
-intervals are nearly parallel: at 1e-6 an 8 s training segment loses 42 to 54
-directions where the F-test counts 7 to 9 (``bench/roundtrip_causes.py``), and on the
-eight-effect round-trip log the viscous arm coefficient comes back 3.5 to 9 standard
-errors off on four of six seeds; at 0.1 (13 to 15 directions) it comes back within 3
-on all six, but a torque written into the rests then moves the Coulomb levels by
-0.3 %: the reaction is no longer exactly free. Open.
+above :data:`REACTION_RCOND` of the largest: every direction, so that a torque inside a
+rest leaves the fit unchanged to rounding. The filtered impulses of neighbouring
+intervals are nearly parallel (42 to 54 directions on an 8 s training segment), and a
+direction removes the share of the filtered noise it carries, not one sample: the
+standard errors count the directions through ``tr(P K P)`` (:func:`_filtered_noise_cov`)
+and the F-test through ``tr(P K P)^2 / tr((P K P)^2)`` (:meth:`Fitter.reaction_dof`),
+with ``K`` the filtered error's covariance (:func:`noise_kernel`).
 """
 
 from __future__ import annotations

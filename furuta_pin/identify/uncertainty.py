@@ -1,9 +1,10 @@
 """Standard errors of the fitted effect parameters, as the report and ``effects.json`` give them.
 
 The covariance itself is computed once, by the joint fit (:class:`.fit.FitResult`,
-``coeff_cov`` and ``params_se``): the least-squares solution's Newey-West sandwich on
-the filtered training residual, which is neither white nor of constant variance
-(docs/identification.md, "Standard errors"). A parameter that is a nonlinear function
+``coeff_cov`` and ``params_se``): the least-squares solution's covariance for the
+residual filter's own correlation of an error whose density (white plus ``f^4``
+quantisation) is read from the filtered training residual (docs/identification.md,
+"Uncertainty"). A parameter that is a nonlinear function
 of the coefficients gets the first-order (delta-method) error. Nonlinear settings (a
 delay's whole samples, LuGre's Stribeck velocity) are searched, not regressed, and
 have no standard error (``None``). A coefficient fitted at its bound (friction
