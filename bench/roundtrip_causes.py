@@ -11,8 +11,9 @@ Two tables:
    ``|dtheta_arm|`` of the false positives.
 2. The round trip's ``z = (estimate - truth) / se`` per seed for the viscous arm, the spring
    and the torque gain, the worst ``|z|`` of the 11 checked parameters, the rest intervals
-   flagged, the directions projected out and the samples the F-test counts for them
-   (:meth:`furuta_pin.identify.fit.Fitter.reaction_dof`), under three rest sets: the
+   flagged, the directions projected out, the arm's independent training samples they take as
+   the standard errors count them (the share of ``tr K`` that ``tr(P K P)`` loses, of ``2 B T``)
+   and as the F-test does (:meth:`furuta_pin.identify.fit.Fitter.reaction_dof`), under three rest sets: the
    detector's (the fit as it is), the plant's true rests (an oracle), and none.
    ``worst|z|s`` compares the torque-unit parameters with the truth divided by the true
    rig's pendulum gravity moment relative to the URDF's (``1.10 * 0.92 = 1.012`` for the
@@ -38,7 +39,7 @@ import test_identify_roundtrip as rt  # noqa: E402
 import furuta_pin.identify.effects.coulomb_arm as coulomb_module  # noqa: E402
 from furuta_pin.identify import synthetic  # noqa: E402
 from furuta_pin.identify.effects.base import stuck_intervals  # noqa: E402
-from furuta_pin.identify.fit import Active, Fitter  # noqa: E402
+from furuta_pin.identify.fit import Active, Fitter, kernel_trace  # noqa: E402
 from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS, SyntheticSpec  # noqa: E402
 
 SHOWN = (("viscous_arm", "b"), ("arm_spring", "k"), ("torque_gain", "gain"))
@@ -112,7 +113,14 @@ def fit_row(label: str, seed: int) -> str:
         fitter = Fitter(ctx)
         react = fitter._reaction([Active(a.effect, a.settings) for a in final.active])
         directions = 0 if react is None else fitter._reaction_basis(react, react.tobytes(), "train").shape[1]
-        counted = fitter.reaction_dof(final.active, "train")
+        m = fitter._phi["train"].shape[0]
+        kept = (
+            1.0
+            if react is None
+            else fitter._rest_kernel(react, react.tobytes(), "train") / kernel_trace(fitter.kernel(), m)
+        )
+        counted = (1.0 - kept) * ctx.prepared.n_independent(m)
+        f_counted = fitter.reaction_dof(final.active, "train")
     finally:
         rt.generate = generate  # type: ignore[assignment]
         coulomb_module.stuck_intervals = detector  # type: ignore[assignment]
@@ -128,7 +136,8 @@ def fit_row(label: str, seed: int) -> str:
                 shown.append(f"{a.effect.name}.{key}={p[key]:.4g}+-{s[key]:.2g} (z {z:+.2f})")
     flagged = 0 if react is None else react.size
     return (
-        f"{label:9s} seed {seed}  flagged {flagged:3d}  projected {directions:3d}  counted {counted:5.2f}  "
+        f"{label:9s} seed {seed}  flagged {flagged:3d}  projected {directions:3d}  counted {counted:5.2f} "
+        f"(F-test {f_counted:5.2f})  "
         f"worst|z| {worst:5.2f}  worst|z|s {worst_s:5.2f}  " + "  ".join(shown)
     )
 

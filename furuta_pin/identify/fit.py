@@ -44,9 +44,10 @@ above :data:`REACTION_RCOND` of the largest: every direction, so that a torque i
 rest leaves the fit unchanged to rounding. The filtered impulses of neighbouring
 intervals are nearly parallel (42 to 54 directions on an 8 s training segment), and a
 direction removes the share of the filtered noise it carries, not one sample: the
-standard errors count the directions through ``tr(P K P)`` (:func:`_filtered_noise_cov`)
-and the F-test through ``tr(P K P)^2 / tr((P K P)^2)`` (:meth:`Fitter.reaction_dof`),
-with ``K`` the filtered error's covariance (:func:`noise_kernel`).
+standard errors count the directions through ``tr(P K P)`` (:func:`_filtered_noise_cov`),
+with ``K`` the filtered error's covariance (:func:`noise_kernel`). The F-test keeps its
+count of ``2 B`` per second of rest, at least one per rest (:meth:`Fitter.reaction_dof`;
+docs/identification.md, "The round trip: rests and standard errors", says why).
 """
 
 from __future__ import annotations
@@ -246,12 +247,9 @@ def kernel_apply(c: np.ndarray, X: np.ndarray) -> np.ndarray:
     return out
 
 
-def kernel_trace(c: np.ndarray, m: int) -> tuple[float, float]:
-    """``(tr K, tr K^2)`` of the ``m x m`` Toeplitz matrix of ``c``."""
-    half = c.size // 2
-    lags = np.abs(np.arange(-half, half + 1))
-    w = np.maximum(m - lags, 0)
-    return float(m * c[half]), float(np.sum(w * c**2))
+def kernel_trace(c: np.ndarray, m: int) -> float:
+    """``tr K`` of the ``m x m`` Toeplitz matrix of the kernel ``c``."""
+    return float(m * c[c.size // 2])
 
 
 def density_shape(prep: Any, r: np.ndarray) -> np.ndarray:
@@ -565,21 +563,18 @@ class Fitter:
 
     def _rest_kernel(
         self, react: np.ndarray | None, rkey: bytes | None, seg: str, exponent: float = NOISE_EXPONENTS[-1]
-    ) -> tuple[float, float]:
-        """``(tr(P K P), tr((P K P)^2))`` of the arm rows of ``seg`` (cached per rest set)."""
+    ) -> float:
+        """``tr(P K P)`` of the arm rows of ``seg``: the filtered noise they keep after the rests (cached)."""
         m = self._phi[seg].shape[0]
         c = self.kernel(exponent)
-        tk, tk2 = kernel_trace(c, m)
+        tk = kernel_trace(c, m)
         if react is None:
-            return tk, tk2
+            return tk
         key = ("rkernel", rkey, seg, exponent)
         if key not in self._cache:
             Qa = self._reaction_basis(react, rkey, seg)[0::2]
-            KQ = kernel_apply(c, Qa)
-            QKQ = Qa.T @ KQ
-            t = tk - float(np.trace(QKQ))
-            t2 = tk2 - 2.0 * float(np.sum(KQ * KQ)) + float(np.sum(QKQ * QKQ))
-            self._cache[key] = ((t, t2), None, None)  # type: ignore[assignment]
+            t = tk - float(np.sum(Qa * kernel_apply(c, Qa)))
+            self._cache[key] = (t, None, None)  # type: ignore[assignment]
         return self._cache[key][0]  # type: ignore[return-value]
 
     def noise_model(
@@ -601,33 +596,31 @@ class Fitter:
             for wi, ci, e in zip(w, parts, NOISE_EXPONENTS):
                 h, unit = ci.size // 2, ci[ci.size // 2]
                 c[half - h : half + h + 1] += wi * ci / unit
-                tr = self._rest_kernel(react, rkey, "train", e)[0] if j == 0 else kernel_trace(ci, m)[0]
+                tr = self._rest_kernel(react, rkey, "train", e) if j == 0 else kernel_trace(ci, m)
                 t += wi * tr / unit
             kernels.append(c)
             traces.append(t)
         return kernels, traces
 
     def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
-        """Independent samples of ``seg`` that the free reactions of ``active`` remove (arm rows) [-].
+        """Independent samples of ``seg`` that the free reactions of ``active`` remove (both joints) [-].
 
-        Every projected direction counts by the filtered noise it removes: with ``P`` the
-        projection and ``K`` the filtered noise's covariance (:func:`noise_kernel`), the arm
-        rows hold ``nu = tr(P K P)^2 / tr((P K P)^2)`` independent samples (Satterthwaite),
-        ``nu_0`` without the rests; the rests remove the share ``1 - nu / nu_0`` of the
-        segment's ``2 B T`` (:meth:`.regression.Prepared.n_independent`). A direction along
-        the top of the filtered impulses' spectrum removes one sample, a nearly null one
-        (the relative singular values down to :data:`REACTION_RCOND`) almost nothing.
+        ``2 B`` per second of reaction intervals (``B`` the filter's noise bandwidth),
+        at least one per run of consecutive intervals: a rest shorter than the
+        filter's resolution still removes one.
         """
         react = self._reaction(active)
         if react is None:
             return 0.0
-        m = self._phi[seg].shape[0]
-        t0, t20 = kernel_trace(self.kernel(), m)
-        t, t2 = self._rest_kernel(react, react.tobytes(), seg)
-        if t2 <= 0:
-            return float(self.ctx.prepared.n_independent(m))
-        share = 1.0 - (t * t / t2) / (t0 * t0 / t20)
-        return float(max(share, 0.0) * self.ctx.prepared.n_independent(m))
+        prep = self.ctx.prepared
+        kept = prep.kept(seg)
+        idx = react[(react >= kept.min()) & (react <= kept.max())] if kept.size else react[:0]
+        if idx.size == 0:
+            return 0.0
+        starts = np.flatnonzero(np.diff(idx) > 1) + 1
+        lengths = np.diff(np.concatenate(([0], starts, [idx.size])))
+        per = 2.0 * prep.noise_bandwidth * prep.ts
+        return float(np.sum(np.maximum(lengths * per, 1.0)))
 
     def _reaction(self, active: list[Active]) -> np.ndarray | None:
         idx = [a.effect.reaction_intervals(self.ctx) for a in active]

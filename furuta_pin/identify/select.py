@@ -119,9 +119,7 @@ def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: float) -> 
     """The held-out F-test of ``fit1`` against ``fit0`` with ``k`` added parameters.
 
     The independent samples that ``fit1``'s free rest reactions remove
-    (:meth:`.fit.Fitter.reaction_dof`, every projected direction by the filtered noise it
-    removes) beyond ``fit0``'s count as added parameters. The base parameters count only
-    when the fitter refits them (with the URDF's inertias kept, none is estimated).
+    (:meth:`.fit.Fitter.reaction_dof`) beyond ``fit0``'s count as added parameters.
 
     Returns:
         ``(F, p_value, gain)``, ``gain`` the relative fall of the held-out RSS.
@@ -131,9 +129,7 @@ def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: float) -> 
     # free reactions of a friction effect's rest intervals are parameters of the held-out fit too
     nuisance0, nuisance1 = fitter.reaction_dof(fit0.active), fitter.reaction_dof(fit1.active)
     k = k + max(nuisance1 - nuisance0, 0.0)
-    # the base parameters this fit estimated: none with the URDF's inertias kept, else those the log identifies
-    n_beta = len(fit1.beta) - len(fit1.unidentified) if fitter.refit_inertia else 0
-    n_par = n_beta + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs)) + nuisance1
+    n_par = len(fit1.beta) + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs)) + nuisance1
     dof = max(n_effective(fitter) - n_par, 1.0)
     f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
     p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
