@@ -252,13 +252,14 @@ def kernel_trace(c: np.ndarray, m: int) -> float:
     return float(m * c[c.size // 2])
 
 
-def density_shape(prep: Any, r: np.ndarray) -> np.ndarray:
+def density_shape(prep: Any, r: np.ndarray, units: list[float] | None = None) -> np.ndarray:
     """Shares of the :data:`NOISE_EXPONENTS` densities in one joint's filtered residual ``r`` (m,), summing to 1.
 
     Non-negative least squares of the residual's periodogram below :data:`SHAPE_BAND`
     ``f_c`` on the filtered densities (:func:`filtered_density`), each scaled to unit
     variance, so that a weight is that part's share of the filtered residual's variance.
-    A residual without power in the band is taken as quantisation alone.
+    A residual without power in the band is taken as quantisation alone. ``units``: the
+    densities' variances (the kernels' zero lags), computed here when not given.
     """
     from scipy.optimize import nnls
 
@@ -271,10 +272,9 @@ def density_shape(prep: Any, r: np.ndarray) -> np.ndarray:
     pgram = np.abs(np.fft.rfft(r, nfft)) ** 2
     if not np.any(band) or not np.any(pgram[band] > 0):
         return fallback
-    cols = []
-    for e in NOISE_EXPONENTS:
-        k = noise_kernel(prep, e)
-        cols.append(filtered_density(prep, f[band], e) / k[k.size // 2])
+    if units is None:
+        units = [float(k[k.size // 2]) for k in (noise_kernel(prep, e) for e in NOISE_EXPONENTS)]
+    cols = [filtered_density(prep, f[band], e) / u for e, u in zip(NOISE_EXPONENTS, units)]
     X = np.stack(cols, axis=1)
     scale = X.max(axis=0)
     w, _ = nnls(X / scale, pgram[band] / pgram[band].max())
@@ -588,9 +588,10 @@ class Fitter:
         m = self._phi["train"].shape[0]
         parts = [self.kernel(e) for e in NOISE_EXPONENTS]
         half = max(c.size for c in parts) // 2
+        units = [float(c[c.size // 2]) for c in parts]
         kernels, traces = [], []
         for j in range(2):
-            w = density_shape(self.ctx.prepared, residual[:, j])
+            w = density_shape(self.ctx.prepared, residual[:, j], units)
             c = np.zeros(2 * half + 1)
             t = 0.0
             for wi, ci, e in zip(w, parts, NOISE_EXPONENTS):
