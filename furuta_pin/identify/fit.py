@@ -33,21 +33,21 @@ impulses of the arm rows at those intervals (:meth:`Fitter._reaction_basis`), on
 training and the held-out segment alike. Whatever the arm row holds in a stuck
 interval (the reaction, the smoother's spread of the stop, a wrong friction sign
 near the reversal) then leaves no trace in the residual, and the remaining rows are
-fitted as before. The projection removes about ``2 B`` independent samples per second
-of rest (at least one per rest), counted as parameters by the selection's F-test
-(:meth:`Fitter.reaction_dof`). On the Coulomb log of ``tests/test_identify_effects.py``
+fitted as before. The projection's removed samples are counted as parameters by the
+selection's F-test (:meth:`Fitter.reaction_dof`). On the Coulomb log of ``tests/test_identify_effects.py``
 the held-out error after the fit went from 2.6e-4 N m (the reaction written from the
 momentum with the arm's rate set to zero) to 3.7e-5 N m, at 1.3 times the clean twin's
 floor (docs/identification.md, "Stuck intervals and the Coulomb fit").
 
 The directions projected out are those of the filtered impulses with a singular value
-above :data:`REACTION_RCOND` of the largest. The filtered impulses of neighbouring
-intervals are nearly parallel: at 1e-6 an 8 s training segment loses 42 to 54
-directions where the F-test counts 7 to 9 (``bench/roundtrip_causes.py``), and on the
-eight-effect round-trip log the viscous arm coefficient comes back 3.5 to 9 standard
-errors off on four of six seeds; at 0.1 (13 to 15 directions) it comes back within 3
-on all six, but a torque written into the rests then moves the Coulomb levels by
-0.3 %: the reaction is no longer exactly free. Open.
+above :data:`REACTION_RCOND` of the largest: every direction, so that a torque inside a
+rest leaves the fit unchanged to rounding. The filtered impulses of neighbouring
+intervals are nearly parallel (42 to 54 directions on an 8 s training segment), and a
+direction removes the share of the filtered noise it carries, not one sample: the
+standard errors count the directions through ``tr(P K P)`` (:func:`_filtered_noise_cov`),
+with ``K`` the filtered error's covariance (:func:`noise_kernel`). The F-test keeps its
+count of ``2 B`` per second of rest, at least one per rest (:meth:`Fitter.reaction_dof`;
+docs/identification.md, "The round trip: rests and standard errors", says why).
 """
 
 from __future__ import annotations
@@ -59,6 +59,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import signal
 from scipy.optimize import lsq_linear
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext
@@ -203,33 +204,127 @@ def _params_se(active: Active, c: np.ndarray, cov: np.ndarray) -> dict[str, floa
     }
 
 
-HAC_SPAN = 2.0  # [1 / f_c] the lags of the residual's autocovariance kept by the sandwich, in filter periods
+NOISE_EXPONENTS = (0.0, 4.0)  # [-] the unfiltered error density: a white part and a part rising as f^4
+KERNEL_TAIL = 1e-12  # [-] the filtered-noise autocovariance is cut where it falls below this of its peak
+SHAPE_BAND = 2.0  # [f_c] the residual's periodogram below this frequency fixes the density's shape
 
 
-def _sandwich(A: np.ndarray, r: np.ndarray, ginv: np.ndarray, prep: Any) -> np.ndarray:
-    """Covariance of the least-squares solution with the filtered residual's autocorrelation (Newey-West).
+def filtered_density(prep: Any, f: np.ndarray, exponent: float) -> np.ndarray:
+    """Density of the filtered residual for an unfiltered density ``(f / f_c)^exponent``: ``|H|^4 (f / f_c)^exponent``.
 
-    ``Cov = (A^T A)^-1 S (A^T A)^-1`` with ``S = sum_l w_l Gamma_l`` the autocovariance of the
-    per-interval scores ``s_t = sum_joints a_t r_t`` up to ``L = HAC_SPAN / (f_c Ts)``
-    lags, with Bartlett weights ``w_l = 1 - l / (L + 1)``. The filter ``F`` correlates the
-    residual over about ``1 / f_c``; the residual is neither white (quantisation rises with
-    frequency) nor of constant variance (friction cases), so ``sigma^2 (A^T A)^-1``, even
-    with an independent-sample count, misstates the covariance (3x too wide on viscous
-    friction, ``bench/identify.py --coverage``); the sandwich's 95 % intervals cover the true
-    value at about the nominal rate there (docs/identification.md).
+    ``H`` is one pass of the residual filter ``F`` (which runs forward and backward).
+    """
+    _, h = signal.sosfreqz(prep.sos, worN=f, fs=1.0 / prep.ts)
+    out: np.ndarray = np.abs(h) ** 4 * (f / prep.config.cutoff) ** exponent
+    return out
+
+
+def noise_kernel(prep: Any, exponent: float) -> np.ndarray:
+    """Autocovariance of the filtered residual for the unfiltered density ``(f / f_c)^exponent``, lags ``-L..L``.
+
+    Two densities span the model of the interval error: encoder quantisation (the
+    floor) is white in the angles, and the momentum balance differentiates the angle
+    twice (rate, then the momentum's difference), so its density rises as ``f^4``;
+    what the model lacks or misstates (friction near a reversal, a spring) is slow and
+    is taken as white. ``c`` is the inverse transform of :func:`filtered_density`: inside
+    a segment ``Cov(F e) = sigma^2 K`` with ``K`` the Toeplitz matrix of ``c``.
+    """
+    nfft = 1 << int(np.ceil(np.log2(64.0 / (prep.config.cutoff * prep.ts))))
+    c = np.fft.irfft(filtered_density(prep, np.fft.rfftfreq(nfft, prep.ts), exponent), nfft)
+    c = np.concatenate((c[nfft // 2 + 1 :], c[: nfft // 2 + 1]))
+    mid = c.size // 2
+    keep = np.flatnonzero(np.abs(c) > KERNEL_TAIL * c[mid])
+    half = int(max(mid - keep.min(), keep.max() - mid))
+    out: np.ndarray = c[mid - half : mid + half + 1]
+    return out
+
+
+def kernel_apply(c: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """``K X`` for the Toeplitz ``K`` of the symmetric kernel ``c`` on the rows of ``X`` (m, k)."""
+    if X.shape[0] == 0 or X.shape[1] == 0:
+        return np.zeros_like(X)
+    out: np.ndarray = signal.fftconvolve(X, c[:, None], mode="same", axes=0)
+    return out
+
+
+def kernel_trace(c: np.ndarray, m: int) -> float:
+    """``tr K`` of the ``m x m`` Toeplitz matrix of the kernel ``c``."""
+    return float(m * c[c.size // 2])
+
+
+def density_shape(prep: Any, r: np.ndarray, units: list[float] | None = None) -> np.ndarray:
+    """Shares of the :data:`NOISE_EXPONENTS` densities in one joint's filtered residual ``r`` (m,), summing to 1.
+
+    Non-negative least squares of the residual's periodogram below :data:`SHAPE_BAND`
+    ``f_c`` on the filtered densities (:func:`filtered_density`), each scaled to unit
+    variance, so that a weight is that part's share of the filtered residual's variance.
+    A residual without power in the band is taken as quantisation alone. ``units``: the
+    densities' variances (the kernels' zero lags), computed here when not given.
+    """
+    from scipy.optimize import nnls
+
+    fallback = np.zeros(len(NOISE_EXPONENTS))
+    fallback[-1] = 1.0
+    m = r.size
+    nfft = 1 << int(np.ceil(np.log2(max(2 * m, 16))))
+    f = np.fft.rfftfreq(nfft, prep.ts)
+    band = (f > 0) & (f <= SHAPE_BAND * prep.config.cutoff)
+    pgram = np.abs(np.fft.rfft(r, nfft)) ** 2
+    if not np.any(band) or not np.any(pgram[band] > 0):
+        return fallback
+    if units is None:
+        units = [float(k[k.size // 2]) for k in (noise_kernel(prep, e) for e in NOISE_EXPONENTS)]
+    cols = [filtered_density(prep, f[band], e) / u for e, u in zip(NOISE_EXPONENTS, units)]
+    X = np.stack(cols, axis=1)
+    scale = X.max(axis=0)
+    w, _ = nnls(X / scale, pgram[band] / pgram[band].max())
+    w = w / scale
+    total = float(np.sum(w))
+    if not total > 0:
+        return fallback
+    out: np.ndarray = w / total
+    return out
+
+
+def _filtered_noise_cov(
+    A: np.ndarray, r: np.ndarray, ginv: np.ndarray, kernels: list[np.ndarray], traces: list[float]
+) -> np.ndarray:
+    """Covariance of the least-squares solution for the filter's own correlation of the residual.
+
+    Model: the unfiltered interval error of joint ``j`` has the density shape of
+    ``kernels[j]`` (:func:`density_shape` of the residual) and an unknown level
+    ``sigma_j^2``; the filtered, rest-projected residual is then ``P F e`` with
+    ``Cov = sigma_j^2 P K_j P`` (``K_j`` the Toeplitz matrix of the kernel), and
+    ``Cov(x) = G^-1 (sum_j sigma_j^2 A_j^T K_j A_j) G^-1`` (``G = A^T A``, ``A = P A``
+    already projected, ``A_j`` its rows of joint ``j``). ``sigma_j^2`` solve the two
+    expected residual sums of squares, ``E[r_j^T r_j] = sigma_j^2 (t_j - 2 tr(G^-1 B_j)) +
+    sum_k sigma_k^2 tr(G^-1 B_k G^-1 A_j^T A_j)`` with ``B_j = A_j^T K_j A_j`` and ``t_j =
+    tr(P_j K_j P_j)`` (``traces[j]``): every fitted parameter and every projected rest
+    direction is counted by the share of the filtered noise it removes (a direction near
+    the top of the filtered impulses' spectrum counts one sample, a nearly null one nothing).
     """
     p = A.shape[1]
     if p == 0:
         return np.zeros((0, 0))
-    m = A.shape[0] // 2
-    scores = (A * r[:, None]).reshape(m, 2, p).sum(axis=1)
-    span = int(round(HAC_SPAN / (prep.config.cutoff * prep.ts)))
-    span = min(span, m - 1)
-    S = scores.T @ scores
-    for lag in range(1, span + 1):
-        g = scores[lag:].T @ scores[:-lag]
-        S += (1.0 - lag / (span + 1.0)) * (g + g.T)
-    out: np.ndarray = ginv @ S @ ginv
+    rows = [A[0::2], A[1::2]]
+    res = [r[0::2], r[1::2]]
+    B = [Aj.T @ kernel_apply(c, Aj) for Aj, c in zip(rows, kernels)]
+    AA = [Aj.T @ Aj for Aj in rows]
+    coef = np.zeros((2, 2))
+    for j in range(2):
+        for k in range(2):
+            coef[j, k] = float(np.trace(ginv @ B[k] @ ginv @ AA[j]))
+        coef[j, j] += float(traces[j]) - 2.0 * float(np.trace(ginv @ B[j]))
+    rss = np.array([float(x @ x) for x in res])
+    try:
+        sig2 = np.linalg.solve(coef, rss)
+    except np.linalg.LinAlgError:
+        sig2 = rss / np.maximum(np.diag(coef), 1e-300)
+    if np.any(sig2 < 0):  # few samples per parameter: the joint-wise estimate
+        sig2 = rss / np.maximum(np.diag(coef), 1e-300)
+    sig2 = np.maximum(sig2, 0.0)
+    mid = sig2[0] * B[0] + sig2[1] * B[1]
+    out: np.ndarray = ginv @ mid @ ginv
     return out
 
 
@@ -320,7 +415,8 @@ class Fitter:
         res["holdout"] = (yy - A1 @ dbeta - A2 @ c).reshape(-1, 2)
         W, ginv, A = cov
         nw = W.shape[1]
-        cov_x = _sandwich(A, res["train"].reshape(-1), ginv, self.ctx.prepared)
+        kernels, traces = self.noise_model(react, rkey, res["train"])
+        cov_x = _filtered_noise_cov(A, res["train"].reshape(-1), ginv, kernels, traces)
         beta_se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", W, cov_x[:nw, :nw], W), 0.0))
         coeffs, params, coeff_cov, params_se = [], [], [], []
         i = 0
@@ -457,6 +553,55 @@ class Fitter:
             E = E - Q @ (Q.T @ E)
             o = None if o is None else o - Q @ (Q.T @ o)
         return E, o
+
+    def kernel(self, exponent: float = NOISE_EXPONENTS[-1]) -> np.ndarray:
+        """The filtered-noise autocovariance of this log's residual filter (:func:`noise_kernel`, cached)."""
+        key = ("kernel", exponent)
+        if key not in self._cache:
+            self._cache[key] = (noise_kernel(self.ctx.prepared, exponent), None, None)  # type: ignore[assignment]
+        return self._cache[key][0]  # type: ignore[return-value]
+
+    def _rest_kernel(
+        self, react: np.ndarray | None, rkey: bytes | None, seg: str, exponent: float = NOISE_EXPONENTS[-1]
+    ) -> float:
+        """``tr(P K P)`` of the arm rows of ``seg``: the filtered noise they keep after the rests (cached)."""
+        m = self._phi[seg].shape[0]
+        c = self.kernel(exponent)
+        tk = kernel_trace(c, m)
+        if react is None:
+            return tk
+        key = ("rkernel", rkey, seg, exponent)
+        if key not in self._cache:
+            Qa = self._reaction_basis(react, rkey, seg)[0::2]
+            t = tk - float(np.sum(Qa * kernel_apply(c, Qa)))
+            self._cache[key] = (t, None, None)  # type: ignore[assignment]
+        return self._cache[key][0]  # type: ignore[return-value]
+
+    def noise_model(
+        self, react: np.ndarray | None, rkey: bytes | None, residual: np.ndarray
+    ) -> tuple[list[np.ndarray], list[float]]:
+        """Per joint, the kernel of the training residual's density and ``tr(P_j K_j P_j)``.
+
+        The density is the mix of :data:`NOISE_EXPONENTS` that :func:`density_shape` reads
+        from the residual ``(m, 2)``; the trace is the filtered noise the joint's rows keep.
+        """
+        m = self._phi["train"].shape[0]
+        parts = [self.kernel(e) for e in NOISE_EXPONENTS]
+        half = max(c.size for c in parts) // 2
+        units = [float(c[c.size // 2]) for c in parts]
+        kernels, traces = [], []
+        for j in range(2):
+            w = density_shape(self.ctx.prepared, residual[:, j], units)
+            c = np.zeros(2 * half + 1)
+            t = 0.0
+            for wi, ci, e in zip(w, parts, NOISE_EXPONENTS):
+                h, unit = ci.size // 2, ci[ci.size // 2]
+                c[half - h : half + h + 1] += wi * ci / unit
+                tr = self._rest_kernel(react, rkey, "train", e) if j == 0 else kernel_trace(ci, m)
+                t += wi * tr / unit
+            kernels.append(c)
+            traces.append(t)
+        return kernels, traces
 
     def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
         """Independent samples of ``seg`` that the free reactions of ``active`` remove (both joints) [-].
