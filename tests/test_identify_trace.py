@@ -129,7 +129,7 @@ def planted() -> tuple[object, object, float]:
 def test_planted_ripple_traced_with_its_phase(planted: tuple[object, object, float]) -> None:
     """``1.5e-3 sin(12 theta_arm + 0.4)`` is traced as a 12-period arm-angle term, phase and amplitude within 3 se.
 
-    The standard errors are the tracer's own (the Newey-West covariance of its least squares, through
+    The standard errors are the tracer's own (the filtered-noise covariance of its least squares, through
     the gradients of amplitude and phase); they must also be small enough to mean something
     (phase se below 0.05 rad, amplitude se below 5 % of the amplitude).
     """

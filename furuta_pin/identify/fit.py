@@ -286,6 +286,35 @@ def density_shape(prep: Any, r: np.ndarray, units: list[float] | None = None) ->
     return out
 
 
+def density_mix(prep: Any, r: np.ndarray, parts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel of one joint's residual density, and its weights (:func:`density_shape`).
+
+    ``parts`` are the :data:`NOISE_EXPONENTS` kernels (:func:`noise_kernel`); the mix is
+    ``sum_i w_i c_i / c_i(0)``, each part scaled to unit variance, centred on the longest.
+    """
+    half = max(c.size for c in parts) // 2
+    w = density_shape(prep, r, [float(c[c.size // 2]) for c in parts])
+    mixed = np.zeros(2 * half + 1)
+    for wi, ci in zip(w, parts):
+        h = ci.size // 2
+        mixed[half - h : half + h + 1] += wi * ci / ci[h]
+    return mixed, w
+
+
+def one_joint_cov(prep: Any, A: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Covariance of one joint's least squares ``y = A c + r`` by the fit's noise model (:func:`_filtered_noise_cov`).
+
+    The joint's rows alone, no rest projection: its kernel is read from ``r``
+    (:func:`density_mix`) and the other joint has no rows.
+    """
+    m, p = A.shape
+    c, _ = density_mix(prep, r, [noise_kernel(prep, e) for e in NOISE_EXPONENTS])
+    A2, r2 = np.zeros((2 * m, p)), np.zeros(2 * m)
+    A2[0::2], r2[0::2] = A, r
+    ginv = np.linalg.pinv(A.T @ A)
+    return _filtered_noise_cov(A2, r2, ginv, [c, c], [kernel_trace(c, m), 1.0])
+
+
 def _filtered_noise_cov(
     A: np.ndarray, r: np.ndarray, ginv: np.ndarray, kernels: list[np.ndarray], traces: list[float]
 ) -> np.ndarray:
@@ -587,18 +616,13 @@ class Fitter:
         """
         m = self._phi["train"].shape[0]
         parts = [self.kernel(e) for e in NOISE_EXPONENTS]
-        half = max(c.size for c in parts) // 2
-        units = [float(c[c.size // 2]) for c in parts]
         kernels, traces = [], []
         for j in range(2):
-            w = density_shape(self.ctx.prepared, residual[:, j], units)
-            c = np.zeros(2 * half + 1)
+            c, w = density_mix(self.ctx.prepared, residual[:, j], parts)
             t = 0.0
             for wi, ci, e in zip(w, parts, NOISE_EXPONENTS):
-                h, unit = ci.size // 2, ci[ci.size // 2]
-                c[half - h : half + h + 1] += wi * ci / unit
                 tr = self._rest_kernel(react, rkey, "train", e) if j == 0 else kernel_trace(ci, m)
-                t += wi * tr / unit
+                t += wi * tr / ci[ci.size // 2]
             kernels.append(c)
             traces.append(t)
         return kernels, traces

@@ -54,7 +54,7 @@ import numpy as np
 from scipy import stats
 
 from furuta_pin.identify.candidate import PHASE_DECIMALS, Expression, fold_linear, interval_values
-from furuta_pin.identify.fit import _sandwich
+from furuta_pin.identify.fit import one_joint_cov
 from furuta_pin.identify.regression import Prepared
 
 __all__ = ["FAMILIES", "MAX_TERMS", "Traced", "trace"]
@@ -293,19 +293,6 @@ def _joined(terms: list[_Term]) -> str:
     return head + "".join(tail)
 
 
-def _covariance(prep: Prepared, A: np.ndarray, r: np.ndarray, joint: int) -> np.ndarray:
-    """The coefficients' covariance of one joint's least squares ``y = A c + r`` (the fit's sandwich).
-
-    The rows are one joint's; they are placed on that joint's rows of the two-joint layout
-    the fit's Newey-West estimate (:func:`.fit._sandwich`) takes, the other joint's rows zero.
-    """
-    m, p = A.shape
-    A2, r2 = np.zeros((2 * m, p)), np.zeros(2 * m)
-    A2[joint::2], r2[joint::2] = A, r
-    ginv = np.linalg.pinv(A.T @ A)
-    return _sandwich(A2, r2, ginv, prep)
-
-
 def trace(
     prep: Prepared,
     residual_train: np.ndarray,
@@ -384,7 +371,7 @@ def trace(
                 Afull, cfull = np.hstack([At, ft]), np.concatenate([coef, cf])
             share = 1.0 - float(np.sum(rh**2)) / p0
             p_value = _share_p_value(share, coef.size, prep.n_independent(yh.size))
-            cov = _covariance(prep, Afull, y - Afull @ cfull, j)
+            cov = one_joint_cov(prep, Afull, y - Afull @ cfull)
             gs = [pool[i][0] for i in chosen]
             terms = _describe(gs, coef, cov)
             if any(g.delay for g in gs):
