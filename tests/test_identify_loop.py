@@ -329,3 +329,36 @@ def test_saved_model_replaces_declared_joint_friction(tmp_path: Path) -> None:
     np.testing.assert_allclose(
         bp.G @ back.inertial_parameters(), beta, rtol=0, atol=1e-12 * np.max(np.abs(beta))
     )
+
+
+def test_infeasible_base_parameters_move_within_their_confidence_region() -> None:
+    """Base parameters just outside the physical set move to it by the fewest standard errors, or are refused.
+
+    The textbook pendulum is a line mass (``Ixx = Iyy - Izz``, semi-definite pseudo-inertia); fitted
+    base parameters with ``Ixx`` 2e-7 below that admit no consistent inertias. With standard errors
+    of 1e-7 on every free combination the nearest consistent ones are sqrt(2) standard errors away
+    (the closed form: ``(Ixx - (Iyy - Izz)) / 2 >= 0`` moves ``Ixx`` up and ``Iyy - Izz`` down by
+    1e-7 each), inside the 95 % region, and the projected inertias are PSD;
+    with standard errors 100 times smaller the same move is 141 of them and saving is refused.
+    """
+    from furuta_pin.identify.saved_model import project_consistent
+
+    model = FurutaModel.from_rig(get_rig("hernandez_guzman"))
+    bp = base_parameters(model, MomentumRegressor(model))
+    pi0 = model.inertial_parameters()
+    beta = bp.G @ pi0
+    ixx = bp.combos.index("pend.Ixx")
+    beta[ixx] -= 2e-7
+    pi = np.linalg.lstsq(bp.G, beta - bp.G @ pi0, rcond=None)[0] + pi0
+    se = np.full(beta.size, 1e-7)
+    with pytest.raises(DataError, match="no physically consistent"):
+        project_consistent(bp, pi, pi0)
+    out, moved = project_consistent(bp, pi, pi0, se)
+    assert moved
+    for k in (0, 1):
+        e = np.linalg.eigvalsh(pseudo_inertia(out[10 * k : 10 * k + 10]))
+        assert e[0] >= -1e-12 * e[-1]
+    z = (bp.G @ out - beta) / se
+    assert float(np.sqrt(z @ z)) == pytest.approx(math.sqrt(2.0), rel=1e-3)
+    with pytest.raises(DataError, match="141 standard errors"):
+        project_consistent(bp, pi, pi0, se / 100.0)

@@ -118,7 +118,9 @@ def test_mechanical_effects_come_back_and_save(tmp_path: Path) -> None:
                 assert s[key] < 0.25 * abs(MECHANICAL[a.effect.name][key]), (a.effect.name, key, s[key])
     # save, load, and compose: the saved model's simulator is the truth's, with the fitted numbers
     entries = [(a, c, p, s) for a, c, p, s in zip(final.active, final.coeffs, final.params, se)]
-    write_saved_model(tmp_path / "m", model, bp, final.beta, entries, ctx.prepared.ts, "roundtrip")
+    write_saved_model(
+        tmp_path / "m", model, bp, final.beta, entries, ctx.prepared.ts, "roundtrip", beta_se=final.beta_se
+    )
     saved = load_saved_model(tmp_path / "m")
     comps, skipped = saved.components(saved.simulation_model(), ctx.prepared.ts)
     assert skipped == []
@@ -150,9 +152,10 @@ def test_armature_comes_back() -> None:
     ``b_emf`` within its Bonferroni interval about ``km^2 / R``; ``te``, a nonlinear setting without a
     regression standard error, inside its 95 % profile interval: the training RSS at the
     true ``L / R`` exceeds the minimum by less than the F(1, dof) quantile allows, with
-    ``dof`` the training residual's independent samples less the parameters.
+    ``dof`` the training residual's independent samples less the parameters. The log is 12 s: on 8 s
+    the filtered-noise standard error of ``b_emf`` is 28 % of it (21.8 % on 12 s, 13.7 % on 16 s).
     """
-    _, _, ctx, final, se = _identify(ELECTRICAL, 8.0, seed=2)
+    _, _, ctx, final, se = _identify(ELECTRICAL, 12.0, seed=2)
     motor = ELECTRICAL["motor_electrical"]
     truth = {n: dict(p) for n, p in ELECTRICAL.items() if n != "motor_electrical"}
     truth["motor_electrical"] = {"b_emf": motor["km"] ** 2 / motor["r"]}

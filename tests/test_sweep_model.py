@@ -128,18 +128,19 @@ def test_cli_reports_the_wilson_interval_of_its_csv(saved, tmp_path, capsys):
 
     before = _digest(saved)
     argv = ["montecarlo", "--model", str(saved), "--samples", "6", "--controller", "lqr", "--duration", "4"]
-    argv += ["--backend", "serial", "--no-progress", "--json", "--out", str(tmp_path / "out")]
+    argv += ["--backend", "serial", "--no-progress", "--json"]
     for x0, expect in (("0,0.1,0,0", 1.0), ("0,1.4,0,0", 0.0)):  # inside / far outside the LQR's region
-        assert main([*argv, "--x0", x0]) == 0
+        out = tmp_path / f"out_{expect:g}"  # a new folder per run: an existing output is refused
+        assert main([*argv, "--out", str(out), "--x0", x0]) == 0
         summary = json.loads(capsys.readouterr().out)
-        rows = (tmp_path / "out" / "montecarlo.csv").read_text(encoding="utf-8").splitlines()
+        rows = (out / "montecarlo.csv").read_text(encoding="utf-8").splitlines()
         assert rows[0].startswith("sample,value_viscous_arm.b,caught")
         k = sum(int(r.split(",")[2]) for r in rows[1:])
         assert len(rows) - 1 == summary["samples"] == 6
         assert summary["probability"] == k / 6 == expect
         assert summary["interval"] == list(wilson_interval(k, 6))
         assert summary["drawn"] == ["viscous_arm.b"]
-        assert (tmp_path / "out" / "montecarlo.png").stat().st_size > 0
+        assert (out / "montecarlo.png").stat().st_size > 0
     assert _digest(saved) == before
 
 

@@ -136,6 +136,7 @@ def _save(args: argparse.Namespace, ident: Identification) -> dict[str, str]:
         inputs=list(args.log),
         overwrite=args.overwrite,
         log_t=ident.log.t,
+        beta_se=final.beta_se if final.beta_se.size else None,
     )
     return {"model": str(paths["urdf"]), "effects": str(paths["effects"])}
 

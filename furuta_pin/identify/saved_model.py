@@ -135,14 +135,29 @@ def _margins(pi: np.ndarray, scale: np.ndarray) -> np.ndarray:
     )
 
 
-def project_consistent(bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarray) -> tuple[np.ndarray, bool]:
+def project_consistent(
+    bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarray, beta_se: np.ndarray | None = None
+) -> tuple[np.ndarray, bool]:
     """The standard parameters nearest ``pi`` with the same base parameters and positive-definite pseudo-inertias.
+
+    When the base parameters themselves admit no consistent inertias (a fit within its noise of
+    a line-mass rod, whose true pseudo-inertia is on the boundary of the physical set) and
+    ``beta_se`` is given, the base parameters move to the nearest consistent ones in their
+    standard errors (:func:`_nearest_consistent_base`), accepted when that move is within the
+    fit's 95 % confidence region.
+
+    Args:
+        bp: the base parameters' map ``G``.
+        pi: the standard parameters to project.
+        pi_nominal: the URDF's (its margins bound the projection's).
+        beta_se: the fitted base parameters' standard errors (0: held at the URDF's), or ``None``.
 
     Returns:
         ``(pi_projected, moved)``.
 
     Raises:
-        DataError: no such parameters exist in the null space of ``G``.
+        DataError: no such parameters exist in the null space of ``G`` (nor, with ``beta_se``,
+            within the confidence region).
     """
     scale = np.array(
         [np.linalg.eigvalsh(pseudo_inertia(pi_nominal[10 * k : 10 * k + 10]))[-1] for k in (0, 1)]
@@ -192,6 +207,8 @@ def project_consistent(bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarra
         # pseudo-inertias); solve the same nearest-point problem in the fibre's own coordinates
         out = _nearest_in_fibre(bp, pi, x, A, need, scale)
         change = float(np.max(np.abs(bp.G @ out - beta))) / float(np.max(np.abs(beta)))
+    if (change > BASE_RTOL or not np.all(_margins(out, scale) >= need)) and beta_se is not None:
+        return _nearest_consistent_base(bp, beta, np.asarray(beta_se, dtype=float), pi, need, scale), True
     if change > BASE_RTOL:
         raise DataError(
             "the projection of the refitted inertias to physically consistent ones (positive semi-definite "
@@ -204,6 +221,87 @@ def project_consistent(bp: BaseParameters, pi: np.ndarray, pi_nominal: np.ndarra
             f"pseudo-inertia); smallest relative eigenvalues {_margins(out, scale).tolist()}"
         )
     return out, True
+
+
+#: Confidence of the region inside which the base parameters may move to consistent inertias [-].
+BASE_CONFIDENCE = 0.95
+#: A base parameter whose standard error is below this of the largest base parameter is held [-].
+HELD_SE = 1e-9
+#: Relative pseudo-inertia eigenvalue aimed at above the margin by the move in standard errors [-].
+SLACK = 1e-9
+
+
+def _nearest_consistent_base(
+    bp: BaseParameters,
+    beta: np.ndarray,
+    se: np.ndarray,
+    pi: np.ndarray,
+    need: np.ndarray,
+    scale: np.ndarray,
+) -> np.ndarray:
+    """Consistent standard parameters whose base parameters are nearest ``beta`` in standard errors.
+
+    ``pi`` has ``G pi = beta``. The parameters are written ``pi + R (se u) + N y`` (``R`` a right
+    inverse of ``G``, ``N`` its null space), so that ``u`` is the base parameters' move in
+    standard errors; SLSQP minimises ``|u|^2`` with both pseudo-inertia margins at least
+    ``need``. A held combination (``se_i`` below :data:`HELD_SE` of the largest base parameter)
+    does not move.
+
+    Raises:
+        DataError: the nearest consistent base parameters lie outside the fit's
+            :data:`BASE_CONFIDENCE` region (chi-square with one degree of freedom per free combination).
+    """
+    from scipy.linalg import null_space
+    from scipy.optimize import minimize
+    from scipy.stats import chi2
+
+    free = np.flatnonzero(se > HELD_SE * np.max(np.abs(beta)))
+    R = np.linalg.pinv(bp.G)[:, free] * se[free]
+    N = null_space(bp.G)
+    N = N * (float(np.max(np.abs(pi))) or 1.0)
+    k = free.size
+    target = np.maximum(need, 0.0) + SLACK  # inside the set by more than the optimiser's constraint tolerance
+    gain = 1.0 / max(float(np.max(np.abs(_margins(pi, scale)))), PSD_MARGIN)
+
+    T = np.hstack((R, N))  # d pi / d v
+    basis = [[pseudo_inertia(np.eye(10)[i]) for i in range(10)] for _ in (0, 1)]  # J is linear in pi
+
+    def at(v: np.ndarray) -> np.ndarray:
+        x: np.ndarray = pi + T @ v
+        return x
+
+    def eig(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every eigenvalue of both pseudo-inertias relative to their scale, less the target, and its Jacobian."""
+        x = at(v)
+        vals, jac = [], []
+        for link in (0, 1):
+            ev, V = np.linalg.eigh(pseudo_inertia(x[10 * link : 10 * link + 10]))
+            d = np.zeros((4, 20))
+            for i, E in enumerate(basis[link]):
+                d[:, 10 * link + i] = np.einsum("ij,ik,kj->j", V, E, V)  # v^T E v per eigenvector
+            vals.append(ev / scale[link] - target[link])
+            jac.append(d / scale[link])
+        return gain * np.concatenate(vals), gain * np.vstack(jac) @ T
+
+    res = minimize(
+        lambda v: float(v[:k] @ v[:k]),
+        np.zeros(T.shape[1]),
+        jac=lambda v: np.concatenate((2.0 * v[:k], np.zeros(N.shape[1]))),
+        method="SLSQP",
+        constraints=[{"type": "ineq", "fun": lambda v: eig(v)[0], "jac": lambda v: eig(v)[1]}],
+        options={"maxiter": 500, "ftol": 1e-12},
+    )
+    out = at(res.x)
+    z = (bp.G @ out - beta)[free] / se[free]
+    bound = float(chi2.ppf(BASE_CONFIDENCE, k))
+    if not np.all(_margins(out, scale) >= need) or float(z @ z) > bound:
+        raise DataError(
+            "the refitted base parameters admit no physically consistent inertias (positive-definite "
+            f"pseudo-inertia) within their {BASE_CONFIDENCE:.0%} confidence region: the nearest consistent ones "
+            f"are {float(np.sqrt(z @ z)):.3g} standard errors away (bound {np.sqrt(bound):.3g}); the model is not saved"
+        )
+    logger.info("base parameters moved by %.3g standard errors to consistent inertias", float(np.sqrt(z @ z)))
+    return out
 
 
 def _nearest_in_fibre(
@@ -446,6 +544,7 @@ def write_saved_model(
     inputs: list[str | Path] = (),  # type: ignore[assignment]  # an empty tuple as the immutable default
     overwrite: bool = False,
     log_t: np.ndarray | None = None,
+    beta_se: np.ndarray | None = None,
 ) -> dict[str, Path]:
     """Write ``model.urdf`` and ``effects.json`` into ``folder`` (created); returns the two paths.
 
@@ -461,6 +560,9 @@ def write_saved_model(
         overwrite: replace an existing ``model.urdf`` and ``effects.json``.
         log_t: the log's sample times [s]; when given, the saved ``ts`` is their median
             interval rounded to the log's time resolution (:func:`.data.sample_period`).
+        beta_se: the fitted base parameters' standard errors; when given, base parameters
+            that admit no consistent inertias may move inside their confidence region
+            (:func:`project_consistent`), reported as ``base_parameter_change_se``.
 
     Raises:
         DataError: the folder would overwrite a file, or the inertias cannot be made consistent.
@@ -469,7 +571,7 @@ def write_saved_model(
     _check_target(folder, [Path(p) for p in inputs], overwrite, "overwrite=True")
     pi_nom = model.inertial_parameters()
     pi = standard_from_base(bp, beta, pi_nom)
-    pi_c, moved = project_consistent(bp, pi, pi_nom)
+    pi_c, moved = project_consistent(bp, pi, pi_nom, beta_se)
     folder.mkdir(parents=True, exist_ok=True)
     urdf = folder / MODEL_FILE
     rig = rig_record(model)
@@ -518,6 +620,7 @@ def write_saved_model(
             "moved": moved,
             "method": "nearest standard parameters in the null space of G with positive-definite pseudo-inertia",
             "base_parameter_change": float(np.max(np.abs(bp.G @ pi_c - beta))),
+            "base_parameter_change_se": _in_se(bp.G @ pi_c - beta, beta_se, beta),
         },
         "effects": items,
         "declared_dynamics_replaced": removed,
@@ -526,6 +629,14 @@ def write_saved_model(
     path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     logger.info("saved the identified model to %s", folder)
     return {"urdf": urdf, "effects": path}
+
+
+def _in_se(change: np.ndarray, se: np.ndarray | None, beta: np.ndarray) -> float | None:
+    """The largest base-parameter change in its standard errors (``None`` without them; held ones left out)."""
+    if se is None:
+        return None
+    free = np.asarray(se) > HELD_SE * np.max(np.abs(beta))
+    return float(np.max(np.abs(change[free]) / np.asarray(se)[free])) if np.any(free) else 0.0
 
 
 def _number(path: Path, field_: str, value: object) -> float:
