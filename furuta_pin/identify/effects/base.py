@@ -244,25 +244,6 @@ def rest_samples(prep: Prepared) -> np.ndarray:
     return np.flatnonzero((length >= STICK_RUN) & (dist >= STICK_MARGIN))
 
 
-def reversal_intervals(prep: Prepared) -> np.ndarray:
-    """Intervals in which the arm reverses: from the last count change in one direction to the first in the other.
-
-    The arm's rate passes through zero somewhere between two successive changes of the raw
-    arm reading of opposite sign, and the reading says no more about where: every interval
-    of that window may hold the instant of rest, where the friction is the reaction
-    (a stop shorter than :data:`STICK_RUN` samples included).
-    """
-    d = np.diff(np.asarray(prep.log.theta_arm, dtype=float))
-    nz = np.flatnonzero(d != 0.0)
-    if nz.size < 2:
-        return np.zeros(0, dtype=int)
-    flip = np.flatnonzero(np.sign(d[nz[1:]]) != np.sign(d[nz[:-1]]))
-    first, last = nz[flip], nz[flip + 1]
-    if not first.size:
-        return np.zeros(0, dtype=int)
-    return np.concatenate([np.arange(a, b + 1) for a, b in zip(first, last)])
-
-
 def stuck_intervals(prep: Prepared) -> np.ndarray:
     """Intervals where the arm's friction is the reaction (static friction is set-valued).
 
@@ -274,7 +255,6 @@ def stuck_intervals(prep: Prepared) -> np.ndarray:
     rest = np.zeros(n + 1, dtype=bool)
     rest[rest_samples(prep)] = True
     touch = rest[1:] | rest[:-1]
-    touch[reversal_intervals(prep)] = True
     if STICK_DILATION:
         width = 2 * STICK_DILATION + 1
         touch = np.convolve(touch.astype(float), np.ones(width), mode="same") > 0.5
