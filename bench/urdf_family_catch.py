@@ -9,6 +9,7 @@ rates [w0]) and energy band [m1 g l1], the swing-up's energy target and final en
 close the swing-up came to the region (the least ``V / level`` before any catch). Run::
 
     python bench/urdf_family_catch.py --seeds 60
+    python bench/urdf_family_catch.py --only 69,130,132
 """
 
 from __future__ import annotations
@@ -35,12 +36,18 @@ def main(argv: list[str] | None = None) -> int:
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=60, help="seeds 0..N-1 (default 60)")
+    p.add_argument(
+        "--only",
+        type=lambda text: [int(n) for n in text.split(",")],
+        default=None,
+        help="run only these comma-separated seeds (overrides --seeds)",
+    )
     p.add_argument("--json", type=Path, default=None, help="also write the results to this JSON file")
     args = p.parse_args(argv)
     caught, refused, failed = [], [], []
     why: dict[int, str] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in range(args.seeds):
+        for seed in args.only if args.only is not None else range(args.seeds):
             xml, truth = furuta_urdf(seed)
             path = Path(tmp) / f"family_{seed}.urdf"
             path.write_text(xml)
@@ -85,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
             ]
 
         record = {
-            "seeds": args.seeds,
+            "seeds": args.only if args.only is not None else args.seeds,
             "refused": refused,
             "caught": rows(caught),
             "failed": rows(failed),
