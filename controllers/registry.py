@@ -303,7 +303,7 @@ def _speed_gradient_law(
 
     Carried, its ``E_0`` is at most :func:`pass_margin` of the handover ``window``.
     """
-    gains = dict(_for_rig(SPEED_GRADIENT_GAINS, model))
+    gains = dict(_for_rig(SPEED_GRADIENT_GAINS, model), rate_lag=scales.ts / 2.0)  # backward-difference rates
     if window is None:
         return SpeedGradientSwingUp.scaled(model, **gains)
     gains["e_margin"] = min(gains["e_margin"], pass_margin(scales, window))
