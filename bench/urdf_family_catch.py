@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the family and print the summary; 0 always (a measurement, not a test)."""
     from urdf_family import furuta_urdf
 
-    from controllers.scales import RigScales
+    from furuta_pin.controllers.scales import RigScales
     from furuta_pin.errors import FurutaError
     from furuta_pin.model.dynamics import load_model
     from furuta_pin.sim.scenario import Scenario, run_scenario, supervisor_of

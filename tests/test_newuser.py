@@ -23,7 +23,7 @@ from furuta_pin.identify.data import REQUIRED, read_log
 from furuta_pin.identify.effects import LIBRARY
 from furuta_pin.identify.synthetic import SyntheticSpec, generate
 from furuta_pin.sim.log import SimLog, write_csv
-from viz.cli import main as viz_main
+from furuta_pin.viz.cli import main as viz_main
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -39,3 +39,21 @@ def test_no_generic_top_level_names():
     assert cfg["package-dir"]["furuta_pin.controllers"] == "controllers"
     assert cfg["package-dir"]["furuta_pin.viz"] == "viz"
     assert "*.urdf" in cfg["package-data"]["furuta_pin.urdf"]
+
+
+def test_mapped_folders_imported_only_by_their_package_name():
+    """No file imports ``controllers`` or ``viz`` by the folder name: installed, only ``furuta_pin.<name>`` exists.
+
+    With the checkout on ``sys.path`` the folder name would load a second copy of each module
+    (a patch of one is not seen by the other, ``isinstance`` across them fails).
+    """
+    import re
+
+    pattern = re.compile(r"^\s*(from|import)\s+(controllers|viz)(\.|\s|$)", re.MULTILINE)
+    found = [
+        f"{path.relative_to(ROOT)}"
+        for folder in ("furuta_pin", "controllers", "viz", "tests", "bench", "scripts")
+        for path in sorted((ROOT / folder).rglob("*.py"))
+        if pattern.search(path.read_text(encoding="utf-8"))
+    ]
+    assert found == []

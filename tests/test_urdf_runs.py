@@ -23,8 +23,8 @@ from scipy.linalg import expm
 sys.path.insert(0, str(Path(__file__).parent))
 from urdf_family import furuta_urdf  # noqa: E402
 
-from controllers.base import Controller  # noqa: E402
-from controllers.scales import RigScales  # noqa: E402
+from furuta_pin.controllers.base import Controller  # noqa: E402
+from furuta_pin.controllers.scales import RigScales  # noqa: E402
 from furuta_pin.design.__main__ import main as design_main  # noqa: E402
 from furuta_pin.design.methods import design  # noqa: E402
 from furuta_pin.model.dynamics import FurutaModel, load_model  # noqa: E402
@@ -152,7 +152,7 @@ def test_family_default_run_catches_and_balances(tmp_path):
 
 def test_derived_period_follows_a_fast_upright_pole_below_1_ms(tmp_path):
     """Family seed 52 (upright pole ~150 1/s): the derived period is 0.2 ms, the largest grid value with p_u ts <= 0.05."""
-    from controllers.scales import TS_GRID, derived_ts
+    from furuta_pin.controllers.scales import TS_GRID, derived_ts
     from furuta_pin.model.linear import linearise, unstable_pole
 
     path, truth = _write(tmp_path, 52)
