@@ -693,9 +693,10 @@ def main(argv: list[str] | None = None) -> int:
         return _written(args.json or RESULTS / "identify_steps.json", steps)
     only = tuple(c.strip() for given in args.case for c in given.split(","))
     if only:
-        unknown = sorted(set(only) - {*_case_names(), *OUTSIDE})
+        known = [*_case_names(), *OUTSIDE]
+        unknown = sorted(set(only) - set(known))
         if unknown or not (args.table and args.seeds is not None):
-            expected = ", ".join([*_case_names(), *OUTSIDE])
+            expected = ", ".join(known)
             what = f"unknown case(s) {', '.join(unknown)}" if unknown else "it needs --table --seeds"
             print(f"error: --case: {what}; expected comma-separated names among {expected}", file=sys.stderr)
             return 2

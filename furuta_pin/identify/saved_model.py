@@ -208,7 +208,7 @@ def project_consistent(
         out = _nearest_in_fibre(bp, pi, x, A, need, scale)
         change = float(np.max(np.abs(bp.G @ out - beta))) / float(np.max(np.abs(beta)))
     if (change > BASE_RTOL or not np.all(_margins(out, scale) >= need)) and beta_se is not None:
-        return _nearest_consistent_base(bp, beta, np.asarray(beta_se, dtype=float), pi, need, scale), True
+        return _nearest_consistent_base(bp, beta, np.asarray(beta_se, dtype=float), pi, A, need, scale), True
     if change > BASE_RTOL:
         raise DataError(
             "the projection of the refitted inertias to physically consistent ones (positive semi-definite "
@@ -231,11 +231,18 @@ HELD_SE = 1e-9
 SLACK = 1e-9
 
 
+def _free(se: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """Indices of the base parameters the fit moves: standard error at least :data:`HELD_SE` of the largest."""
+    out: np.ndarray = np.flatnonzero(np.asarray(se) > HELD_SE * np.max(np.abs(beta)))
+    return out
+
+
 def _nearest_consistent_base(
     bp: BaseParameters,
     beta: np.ndarray,
     se: np.ndarray,
     pi: np.ndarray,
+    A: np.ndarray,
     need: np.ndarray,
     scale: np.ndarray,
 ) -> np.ndarray:
@@ -244,7 +251,8 @@ def _nearest_consistent_base(
     ``pi`` has ``G pi = beta``. The parameters are written ``pi + R (se u) + N y`` (``R`` a right
     inverse of ``G``, ``N`` its null space), so that ``u`` is the base parameters' move in
     standard errors; SLSQP minimises ``|u|^2`` with both pseudo-inertia margins at least
-    ``need``. A held combination (``se_i`` below :data:`HELD_SE` of the largest base parameter)
+    ``need``. ``A`` maps ``pi`` to the two pseudo-inertias, raveled (:func:`project_consistent`):
+    each eigenvalue's gradient is ``v^T (dJ / dpi) v``. A held combination (``se_i`` below :data:`HELD_SE` of the largest base parameter)
     does not move.
 
     Raises:
@@ -255,7 +263,7 @@ def _nearest_consistent_base(
     from scipy.optimize import minimize
     from scipy.stats import chi2
 
-    free = np.flatnonzero(se > HELD_SE * np.max(np.abs(beta)))
+    free = _free(se, beta)
     R = np.linalg.pinv(bp.G)[:, free] * se[free]
     N = null_space(bp.G)
     N = N * (float(np.max(np.abs(pi))) or 1.0)
@@ -264,7 +272,6 @@ def _nearest_consistent_base(
     gain = 1.0 / max(float(np.max(np.abs(_margins(pi, scale)))), PSD_MARGIN)
 
     T = np.hstack((R, N))  # d pi / d v
-    basis = [[pseudo_inertia(np.eye(10)[i]) for i in range(10)] for _ in (0, 1)]  # J is linear in pi
 
     def at(v: np.ndarray) -> np.ndarray:
         x: np.ndarray = pi + T @ v
@@ -276,9 +283,8 @@ def _nearest_consistent_base(
         vals, jac = [], []
         for link in (0, 1):
             ev, V = np.linalg.eigh(pseudo_inertia(x[10 * link : 10 * link + 10]))
-            d = np.zeros((4, 20))
-            for i, E in enumerate(basis[link]):
-                d[:, 10 * link + i] = np.einsum("ij,ik,kj->j", V, E, V)  # v^T E v per eigenvector
+            dJ = A[16 * link : 16 * link + 16].reshape(4, 4, 20)  # J is linear in pi
+            d = np.einsum("ij,ikn,kj->jn", V, dJ, V)  # v^T (dJ / dpi) v per eigenvector
             vals.append(ev / scale[link] - target[link])
             jac.append(d / scale[link])
         return gain * np.concatenate(vals), gain * np.vstack(jac) @ T
@@ -635,8 +641,8 @@ def _in_se(change: np.ndarray, se: np.ndarray | None, beta: np.ndarray) -> float
     """The largest base-parameter change in its standard errors (``None`` without them; held ones left out)."""
     if se is None:
         return None
-    free = np.asarray(se) > HELD_SE * np.max(np.abs(beta))
-    return float(np.max(np.abs(change[free]) / np.asarray(se)[free])) if np.any(free) else 0.0
+    free = _free(se, beta)
+    return float(np.max(np.abs(change[free]) / np.asarray(se)[free])) if free.size else 0.0
 
 
 def _number(path: Path, field_: str, value: object) -> float:
