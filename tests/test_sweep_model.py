@@ -180,3 +180,112 @@ def test_bad_saved_models_are_one_error_line_and_exit_2(saved, tmp_path, capsys,
     assert code == 2
     assert len(err) == 1 and err[0].startswith("error:") and re.search(pattern, err[0]), err
     assert _digest(folder) == before
+
+
+@pytest.fixture(scope="module")
+def refitted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    """``identify --save-model --report`` on a log whose true inertias are the standard +-10 % off the URDF.
+
+    The refit is accepted there, so the base parameters carry standard errors > 0. The pendulum is
+    a solid bob (equal principal inertias at its centre of mass), not the presets' line-mass rod,
+    whose pseudo-inertia is on the boundary of the physical set (a draw across it must be cut):
+    the bob's is inside it by far more than the standard errors, so the drawn spread is the
+    untruncated normal's.
+    """
+    import dataclasses
+
+    from furuta_pin.description.rig import get_rig
+    from furuta_pin.description.urdf import write_urdf
+    from furuta_pin.identify.__main__ import main as identify
+    from furuta_pin.identify.data import write_log
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS, SyntheticSpec, generate
+
+    root = tmp_path_factory.mktemp("refitted")
+    base = get_rig("hernandez_guzman")
+    jt = max(base.pend_inertia)
+    rig = dataclasses.replace(base, name="solid_pendulum", pend_inertia=(jt, jt, jt))
+    (root / "rig.urdf").write_text(write_urdf(rig), encoding="utf-8")
+    spec = SyntheticSpec(
+        rig=rig,
+        duration=8.0,
+        effects={"viscous_arm": {"b": 3e-4}},
+        seed=3,
+        param_errors=STANDARD_PARAM_ERRORS,
+    )
+    write_log(generate(spec), root / "log.csv")
+    argv = [str(root / "log.csv"), "--urdf", str(root / "rig.urdf"), "--no-sim"]
+    assert identify([*argv, "--save-model", str(root / "model"), "--report", str(root / "r.json")]) == 0
+    return root / "model", json.loads((root / "r.json").read_text(encoding="utf-8"))
+
+
+def test_saved_base_parameter_errors_are_the_fits(refitted):
+    """effects.json's base_parameters_stderr is the report's fitted_params.base_stderr, with units, > 0 where refitted."""
+    folder, report = refitted
+    doc = json.loads((folder / "effects.json").read_text(encoding="utf-8"))
+    assert report["inertia_refit"]["accepted"]
+    se, want = doc["base_parameters_stderr"], report["fitted_params"]["base_stderr"]
+    assert list(se) == list(doc["base_parameters"]) == list(report["fitted_params"]["base"])
+    assert se == want  # the same floats, through JSON
+    beta = doc["base_parameters"]
+    resolved = [c for c in se if se[c] > 1e-9 * max(map(abs, beta.values()))]  # saved_model.HELD_SE
+    assert len(resolved) == 7 and "pend.mcy" not in resolved  # the lateral first moment is held at the URDF's
+    assert all(se[c] < 0.05 * max(map(abs, beta.values())) for c in se)
+    units = doc["base_parameters_units"]
+    assert units["pend.mcz"] == "kg m" and units["pend.Ixx"] == "kg m^2" and set(units) == set(se)
+
+
+N_INERTIA_DRAWS = 400  # [-] each draw projects its inertias (fast when already consistent)
+
+
+def test_inertia_draws_spread_as_the_saved_base_parameter_errors(refitted):
+    """Drawn base parameters: mean the saved beta, spread the saved standard error (chi-square bounds), none redrawn."""
+    from furuta_pin.sweep.model_draws import draw_models
+
+    folder, _ = refitted
+    doc = json.loads((folder / "effects.json").read_text(encoding="utf-8"))
+    draws = draw_models(folder, N_INERTIA_DRAWS, seed=4)
+    assert "drawn" in draws.inertia and draws.redrawn == 0
+    n = N_INERTIA_DRAWS
+    checked = 0
+    for j, name in enumerate(draws.names):
+        if not name.startswith("beta["):
+            continue
+        combo = name[len("beta[") : -1]
+        mu, s = doc["base_parameters"][combo], doc["base_parameters_stderr"][combo]
+        v = draws.values[:, j]
+        assert abs(v.mean() - mu) <= 4 * s / math.sqrt(n), combo
+        assert abs(v.std(ddof=1) / s - 1) <= 4 / math.sqrt(2 * n), combo
+        checked += 1
+    assert checked == sum(1 for v in doc["base_parameters_stderr"].values() if v > 0) >= 6
+
+
+@pytest.mark.parametrize(
+    ("value", "pattern"),
+    [
+        (-1e-6, r"field 'base_parameters_stderr\.pend\.mcz' must be a finite number >= 0, got -1e-06"),
+        ("0.1", r"field 'base_parameters_stderr\.pend\.mcz' must be a finite number >= 0, got '0\.1'"),
+        (None, r"field 'base_parameters_stderr' must have the keys of 'base_parameters'"),
+    ],
+)
+def test_a_bad_base_parameter_error_is_one_line_in_sim_and_montecarlo(
+    refitted, tmp_path, capsys, value, pattern
+):
+    """A negative, non-numeric or missing base_parameters_stderr entry: one line naming effects.json and the field, exit 2."""
+    from furuta_pin.sim.__main__ import main as sim
+
+    def edit(doc):
+        if value is None:
+            del doc["base_parameters_stderr"]["pend.mcz"]
+        else:
+            doc["base_parameters_stderr"]["pend.mcz"] = value
+
+    folder = _variant(refitted[0], tmp_path, edit)
+    runs = (
+        lambda: sim(["--model", str(folder), "--duration", "0.1", "--out", str(tmp_path / "s")]),
+        lambda: main(["montecarlo", "--model", str(folder), "--no-progress", "--out", str(tmp_path / "o")]),
+    )
+    for run in runs:
+        code = run()
+        err = capsys.readouterr().err.strip().splitlines()
+        assert code == 2
+        assert len(err) == 1 and str(folder / "effects.json") in err[0] and re.search(pattern, err[0]), err

@@ -98,7 +98,11 @@ def to_dict(ident: Identification) -> dict[str, object]:
         "holdout": ident.config.regression.holdout,
         "filter_cutoff_hz": ident.config.regression.cutoff,
         "nominal_params": _params(ident, ident.base.nominal),
-        "fitted_params": _params(ident, final.beta),
+        "fitted_params": {
+            **_params(ident, final.beta),
+            # FitResult.beta_se: 0 for a combination held at the URDF's (all of them when the refit is rejected)
+            "base_stderr": {combo: float(se) for combo, se in zip(ident.base.combos, final.beta_se)},
+        },
         "effects": effects,
         "error_before": _errors(ident.nominal.rmse_holdout(), ident.sim_before),
         "error_refit": _errors(ident.refit.rmse_holdout(), ident.sim_refit),

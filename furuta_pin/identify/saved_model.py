@@ -63,6 +63,7 @@ __all__ = [
     "UNITS",
     "SavedEffect",
     "SavedModel",
+    "base_units",
     "load_saved_model",
     "project_consistent",
     "pseudo_inertia",
@@ -93,6 +94,23 @@ UNITS: dict[str, dict[str, str]] = {
     "base_tilt": {"tilt_x": "-", "tilt_y": "-", "tilt": "rad"},
     "motor_electrical": {"te": "s", "b_emf": "N m s/rad", "inductance": "H"},
 }
+
+
+#: Unit of each of Pinocchio's 10 dynamic parameters of a link (``STANDARD_NAMES``' fields).
+_STANDARD_UNITS = {"m": "kg", "mcx": "kg m", "mcy": "kg m", "mcz": "kg m"}
+
+
+def base_units(bp: BaseParameters) -> dict[str, str]:
+    """The unit of each base parameter, keyed by its combination (``base_parameters`` of effects.json).
+
+    ``beta_i = pi_b[i] + sum_j K_ij pi_d[j]`` (:func:`~.base_params.base_parameters`) is in the
+    unit of its independent standard parameter ``pi_b[i]`` (``bp.names[i]``): a mass in kg, a
+    first moment ``m c`` in kg m, an inertia about the link origin in kg m^2.
+    """
+    return {
+        combo: _STANDARD_UNITS.get(name.split(".", 1)[1], "kg m^2")
+        for combo, name in zip(bp.combos, bp.names)
+    }
 
 
 def pseudo_inertia(dyn: np.ndarray) -> np.ndarray:
@@ -477,6 +495,8 @@ class SavedModel:
         ts: the sample period of the log it was identified on [s].
         meta: the rest of ``effects.json``.
         counts_per_rev: the rig's encoders (``effects.json`` field ``rig``), ``None`` if none declared.
+        base_stderr: the refitted base parameters' standard errors by combination (field
+            ``base_parameters_stderr``, 0 for one held at the URDF's), ``None`` in a file without them.
     """
 
     folder: Path
@@ -485,6 +505,7 @@ class SavedModel:
     ts: float  # [s]
     meta: dict[str, object]
     counts_per_rev: tuple[int, int] | None = None  # [counts/rev] the rig's encoders, None if none declared
+    base_stderr: dict[str, float] | None = None  # [units of base_parameters_units] by combination
 
     def simulation_model(self) -> FurutaModel:
         """The model with any identified base tilt applied to its gravity."""
@@ -566,9 +587,10 @@ def write_saved_model(
         overwrite: replace an existing ``model.urdf`` and ``effects.json``.
         log_t: the log's sample times [s]; when given, the saved ``ts`` is their median
             interval rounded to the log's time resolution (:func:`.data.sample_period`).
-        beta_se: the fitted base parameters' standard errors; when given, base parameters
-            that admit no consistent inertias may move inside their confidence region
-            (:func:`project_consistent`), reported as ``base_parameter_change_se``.
+        beta_se: the fitted base parameters' standard errors (0 for a combination held at the
+            URDF's), written as ``base_parameters_stderr`` in the units ``base_parameters_units``;
+            when given, base parameters that admit no consistent inertias may move inside their
+            confidence region (:func:`project_consistent`), reported as ``base_parameter_change_se``.
 
     Raises:
         DataError: the folder would overwrite a file, or the inertias cannot be made consistent.
@@ -622,6 +644,12 @@ def write_saved_model(
         "ts_rule": ts_rule,
         "rig": rig,
         "base_parameters": {c: float(b) for c, b in zip(bp.combos, beta)},
+        **(
+            {}
+            if beta_se is None
+            else {"base_parameters_stderr": {c: float(x) for c, x in zip(bp.combos, beta_se)}}
+        ),
+        "base_parameters_units": base_units(bp),
         "inertia_projection": {
             "moved": moved,
             "method": "nearest standard parameters in the null space of G with positive-definite pseudo-inertia",
@@ -722,7 +750,31 @@ def load_saved_model(folder: str | Path) -> SavedModel:
     counts = _rig_counts(path, doc.get("rig"))
     if counts is not None:
         model.counts_per_rev = counts  # type: ignore[attr-defined]  # read by model.declared
-    return SavedModel(folder, model, tuple(effects), ts, meta, counts)
+    return SavedModel(folder, model, tuple(effects), ts, meta, counts, _base_stderr(path, doc))
+
+
+def _base_stderr(path: Path, doc: dict[str, object]) -> dict[str, float] | None:
+    """The ``base_parameters_stderr`` object, checked against ``base_parameters`` (``None`` when absent).
+
+    Files written before identify saved it have none; the Monte Carlo then holds the inertias.
+    """
+    raw_se = doc.get("base_parameters_stderr")
+    if raw_se is None:
+        return None
+    raw_beta = doc.get("base_parameters")
+    if not isinstance(raw_se, dict) or not isinstance(raw_beta, dict) or sorted(raw_se) != sorted(raw_beta):
+        raise DataError(
+            f"{path}: field 'base_parameters_stderr' must have the keys of 'base_parameters', "
+            "as an object {combination: standard error >= 0}"
+        )
+    out = {}
+    for combo, v in raw_se.items():
+        where = f"base_parameters_stderr.{combo}"
+        se = require_number(f"{path}: field '{where}'", v, bound="non_negative", error=DataError)
+        out[str(combo)] = se
+    for combo, v in raw_beta.items():
+        _number(path, f"base_parameters.{combo}", v)
+    return out
 
 
 def _rig_counts(path: Path, rig: object) -> tuple[int, int] | None:

@@ -21,8 +21,10 @@ covariance, :mod:`furuta_pin.identify.uncertainty`), and the refitted base param
   inertias plus the smallest change that gives the drawn ``beta``) and projected to physically
   consistent ones (:func:`~furuta_pin.identify.saved_model.project_consistent`: along the null
   space of ``G``, so the drawn ``beta`` and every torque are kept); a draw with no consistent
-  inertias is drawn again. Without that field (``identify --save-model`` does not write it yet)
-  the inertias stay at the refitted ones, and :attr:`ModelDraws.inertia` says so.
+  inertias is drawn again. ``identify --save-model`` writes the field (the fit's
+  ``FitResult.beta_se``, 0 for a combination held at the URDF's). Without it, or with every
+  standard error 0 (the inertia refit was rejected), the inertias stay at the refitted ones, and
+  :attr:`ModelDraws.inertia` says so.
 
 A drawn rig is rebuilt from its draw in the worker that runs it (:func:`build_plant`, a picklable
 function of the folder and the draw), so a sweep sends numbers, not models.
@@ -35,6 +37,7 @@ import logging
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -110,37 +113,28 @@ def _accepts(e: SavedEffect, params: dict[str, float], model: FurutaModel, ts: f
 
 
 def _saved_beta(saved: SavedModel) -> tuple[object, np.ndarray, np.ndarray] | None:
-    """``(bp, beta, stderr)`` of the saved inertias, or ``None`` without ``base_parameters_stderr``."""
+    """``(bp, beta, stderr)`` of the saved inertias, or ``None`` when no base parameter has a standard error > 0.
+
+    The loader has checked the fields' form (:func:`~furuta_pin.identify.saved_model.load_saved_model`);
+    here their keys must be the URDF's base parameters.
+    """
     from furuta_pin.identify.base_params import base_parameters
     from furuta_pin.identify.momentum import MomentumRegressor
 
     path = saved.folder / "effects.json"
-    raw_se = saved.meta.get("base_parameters_stderr")
-    if raw_se is None:
+    raw_se = saved.base_stderr
+    if raw_se is None or not any(v > 0 for v in raw_se.values()):
         return None
-    raw_beta = saved.meta.get("base_parameters")
-    if not isinstance(raw_se, dict) or not isinstance(raw_beta, dict):
-        raise DataError(
-            f"{path}: fields 'base_parameters' and 'base_parameters_stderr' must be objects "
-            "{combination: number}"
-        )
+    raw_beta = cast(dict[str, float], saved.meta["base_parameters"])  # checked by the loader with the stderr
     bp = base_parameters(saved.model, MomentumRegressor(saved.model))
     combos = list(bp.combos)
-    if sorted(raw_se) != sorted(combos) or sorted(raw_beta) != sorted(combos):
+    if sorted(raw_se) != sorted(combos):
         raise DataError(
             f"{path}: field 'base_parameters_stderr' must have the keys of the URDF's base parameters "
             f"({', '.join(combos)}), got {', '.join(map(str, raw_se))}"
         )
-    beta = np.empty(len(combos))
-    se = np.empty(len(combos))
-    for i, c in enumerate(combos):
-        for arr, raw, field_ in ((beta, raw_beta, "base_parameters"), (se, raw_se, "base_parameters_stderr")):
-            v = raw[c]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise DataError(f"{path}: field '{field_}.{c}' must be a finite number, got {v!r}")
-            arr[i] = float(v)
-        if se[i] < 0:
-            raise DataError(f"{path}: field 'base_parameters_stderr.{c}' must be >= 0, got {se[i]!r}")
+    beta = np.array([float(raw_beta[c]) for c in combos])
+    se = np.array([raw_se[c] for c in combos])
     return bp, beta, se
 
 
@@ -180,8 +174,8 @@ def draw_models(folder: str | Path, n: int, seed: int = 0) -> ModelDraws:
         inertia = "base parameters drawn N(beta, stderr^2), mapped and projected to consistent inertias"
     else:
         inertia = (
-            "held at the refitted inertias: effects.json has no 'base_parameters_stderr' "
-            "(identify --save-model does not write it)"
+            "held at the refitted inertias: effects.json has no 'base_parameters_stderr' > 0 "
+            "(the identification kept the URDF's inertias, or the file predates the field)"
         )
     if not names:
         raise DataError(
