@@ -254,8 +254,11 @@ class _QuadraticDrag:
         return QuadraticDrag()
 
 
-def _generate(name: str, seed: int, duration: float = 12.0) -> Any:
-    """The synthetic log of a case of the tests, or of an outside case, with an excitation seed."""
+def _generate(name: str, seed: int, duration: float = 12.0, start: tuple[float, float] = (0.0, 0.0)) -> Any:
+    """The synthetic log of a case of the tests, or of an outside case, with an excitation seed.
+
+    ``start``: the initial angles' offsets [rad] (``SyntheticSpec.start``, another quantisation draw).
+    """
     from furuta_pin.identify import synthetic
     from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
     from furuta_pin.identify.synthetic import SyntheticSpec, generate
@@ -265,7 +268,9 @@ def _generate(name: str, seed: int, duration: float = 12.0) -> Any:
 
     effects = {} if name in OUTSIDE else cases.CASES[name]
     ripple = cases.RIPPLE if name == "ripple" else None
-    spec = SyntheticSpec(duration=duration, effects=effects, param_errors=ERRORS, ripple=ripple, seed=seed)
+    spec = SyntheticSpec(
+        duration=duration, effects=effects, param_errors=ERRORS, ripple=ripple, seed=seed, start=start
+    )
     if name != "quadratic_drag":
         return generate(spec)
     # the generator composes its own plant: add the drag to it for this one call
@@ -303,18 +308,62 @@ def quantisation_floor(log: Any, model: Any, counts: tuple[int, int]) -> float:
     return float(np.sqrt(rows.sum()))
 
 
-ORACLE_CASES = ("clean", "viscous_arm", "viscous_pendulum", "ripple", "quadratic_drag")
+ORACLE_CASES = (
+    "clean",
+    "viscous_arm",
+    "viscous_pendulum",
+    "torque_gain",
+    "input_delay",
+    "arm_spring",
+    "pendulum_offset",
+    "base_tilt",
+    "motor_electrical",
+    "spring+pendulum",
+    "tilt+offset+gain",
+    "viscous+offset+pendulum",
+    "ripple",
+    "quadratic_drag",
+)  # every case but the friction ones, whose stuck intervals have no planted reaction to evaluate
 
 
-def oracle_floor(name: str, seed: int) -> dict[str, float]:
+def _planted_coefficients(name: str, p: dict[str, float]) -> tuple[dict[str, float], list[float]]:
+    """One planted library effect as the fit's ``(settings, coefficients)`` on the true rig's inertias.
+
+    The inverse of each effect's ``params``: ``torque_gain`` fits ``gain - 1``, ``input_delay`` the
+    fraction of ``samples`` beyond its whole part ``n``, ``arm_spring`` the pair ``(k, k theta_rest)``,
+    ``motor_electrical`` ``b_emf = km^2 / R`` at ``te = L / R`` (as :func:`synthetic.generate` plants it).
+    """
+    if name in ("viscous_arm", "viscous_pendulum"):
+        return {}, [p["b"]]
+    if name == "torque_gain":
+        return {}, [p["gain"] - 1.0]
+    if name == "input_delay":
+        n = math.floor(p["samples"])
+        return {"n": float(n)}, [p["samples"] - n]
+    if name == "arm_spring":
+        return {}, [p["k"], p["k"] * p.get("theta_rest", 0.0)]
+    if name == "motor_electrical":
+        return {"te": p["l"] / p["r"]}, [p["km"] ** 2 / p["r"]]
+    raise ValueError(f"no planted coefficients for {name}")
+
+
+def oracle_floor(name: str, seed: int, start: tuple[float, float] = (0.0, 0.0)) -> dict[str, float]:
     """A log's own floor: the held-out ``R`` of the *true* model through the tool's regression, nothing fitted.
 
-    The true rig's inertias (``synthetic.true_rig``) and the planted effect at its planted value (a
-    viscous coefficient, the ripple as its sine-cosine pair, the drag as ``c dtheta_arm*abs(dtheta_arm)``)
-    are evaluated on the log's held-out segment by the fit's own code (``Fitter.evaluate``, the
-    inertias not refitted). What remains is the log's quantisation and differencing noise through the
-    filter: no identification can go below it on that log. Returns ``R`` and its two joints [N m].
+    The true rig's inertias (``synthetic.true_rig``) and the planted effects at their planted values (the
+    library laws by :func:`_planted_coefficients`, the ripple as its sine-cosine pair, the drag as
+    ``c dtheta_arm*abs(dtheta_arm)``) are evaluated on the log's held-out segment by the fit's own code
+    (``Fitter.evaluate``, the inertias not refitted). Two effects are planted exactly instead of as
+    their first-order columns: a pendulum offset is subtracted from the logged angle (the reading of the
+    clean twin's quantiser), a base tilt's vertical gravity ``g cos`` is the regressor's and its
+    horizontal part the effect's columns at ``tilt / cos`` (the columns scale with the model's ``g``). What
+    remains is the log's quantisation and differencing noise through the filter, and the regression's
+    own approximations of each law (its smoothed rates): no fit of these laws can go below it on that
+    log. ``start``: the initial angles' offsets [rad] (another draw of the quantisation, :func:`_generate`).
+    Returns ``R`` and its two joints [N m].
     """
+    import dataclasses
+
     import numpy as np
 
     from furuta_pin import load_model
@@ -325,18 +374,31 @@ def oracle_floor(name: str, seed: int) -> dict[str, float]:
     from furuta_pin.identify.momentum import MomentumRegressor
     from furuta_pin.identify.regression import RegressionConfig
     from furuta_pin.identify.segments import prepare_segments
+    from furuta_pin.identify.simulate import tilt_gravity
     from furuta_pin.identify.synthetic import RIPPLE_PHASE, SyntheticSpec, true_rig
     from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
     import test_identify_effects as cases
 
-    log = _generate(name, seed)
+    log = _generate(name, seed, start=start)
+    planted = {} if name in OUTSIDE else dict(cases.CASES[name])
     model = load_model(true_rig(SyntheticSpec(param_errors=ERRORS)))
+    tilt = planted.pop("base_tilt", None)
+    if tilt is not None:
+        # the regressor needs the arm axis along gravity: keep the vertical part (g cos) in the model,
+        # and the horizontal part exactly as the effect's columns, which scale with the model's g
+        cos = math.sqrt(1.0 - tilt["tilt_x"] ** 2 - tilt["tilt_y"] ** 2)
+        tilt_gravity(model, cos * float(np.linalg.norm(model.pin_model.gravity.linear)), 0.0, 0.0)
+        model.data = model.pin_model.createData()
+    if "pendulum_offset" in planted:
+        log = dataclasses.replace(log, theta_pend=log.theta_pend - planted.pop("pendulum_offset")["offset"])
     regressor = MomentumRegressor(model)
     bp = base_parameters(model, regressor)
     prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)
     ctx = EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])
+    active: list[Any] = []
+    coeffs: list[Any] = []
     if name == "ripple":
         amp, k = cases.RIPPLE
         active = [Active(CandidateEffect(f"sin({k}*theta_arm)"), {})]
@@ -344,14 +406,43 @@ def oracle_floor(name: str, seed: int) -> dict[str, float]:
     elif name == "quadratic_drag":
         active = [Active(CandidateEffect("dtheta_arm*abs(dtheta_arm)"), {})]
         coeffs = [np.array([-DRAG])]
-    elif name == "clean":
-        active, coeffs = [], []
-    else:
-        active = [Active(registry()[name], {})]
-        coeffs = [np.array([cases.CASES[name][name]["b"]])]
+    if tilt is not None:
+        t = [tilt["tilt_x"] / cos, tilt["tilt_y"] / cos]
+        active.append(Active(registry()["base_tilt"], {}))
+        coeffs.append(np.array([*t, *t]))
+    for effect, p in planted.items():
+        settings, c = _planted_coefficients(effect, p)
+        active.append(Active(registry()[effect], settings))
+        coeffs.append(np.array(c))
     fit = Fitter(ctx, refit_inertia=False).evaluate(active, coeffs)
     arm, pend = fit.rmse_holdout()
     return {"R": float(fit.combined_holdout()), "arm": float(arm), "pend": float(pend)}
+
+
+def oracle_draws(cases_: list[str], seed: int, draws: int) -> dict[str, Any]:
+    """The oracle floor of each case over ``draws`` quantisation draws on the excitation of ``seed``.
+
+    Draw 0 is the table's log; draw ``d > 0`` starts the plant with the arm and the pendulum offset by
+    uniform fractions of one count of their encoders (``numpy.random.default_rng(seed)``), the same
+    excitation read through another phase of the quantisation. Per case: ``R`` of each draw [N m], and
+    ``R / R_clean`` of the same draw (the table's yardstick: a case against its own clean twin).
+    """
+    import numpy as np
+
+    from furuta_pin import get_rig
+
+    rng = np.random.default_rng(seed)
+    counts = get_rig("hernandez_guzman").counts_per_rev
+    starts = [(0.0, 0.0)] + [
+        (float(rng.uniform(0, 2 * math.pi / counts[0])), float(rng.uniform(0, 2 * math.pi / counts[1])))
+        for _ in range(draws - 1)
+    ]
+    r = {c: [oracle_floor(c, seed, st)["R"] for st in starts] for c in cases_}
+    return {
+        "start": starts,
+        "R": r,
+        "ratio": {c: [v / cl for v, cl in zip(r[c], r["clean"])] for c in cases_ if c != "clean"},
+    }
 
 
 def seed_table(seeds: list[int], simulate: bool, only: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -630,7 +721,7 @@ def main(argv: list[str] | None = None) -> int:
         "--case",
         action="append",
         default=[],
-        help="with --table --seeds: only these cases (repeatable or comma-separated; the clean twin always runs)",
+        help="with --table --seeds or --oracle: only these cases (repeatable or comma-separated; the clean twin always runs)",
     )
     parser.add_argument("--no-sim", action="store_true", help="with --table --seeds: skip the simulations")
     parser.add_argument(
@@ -643,6 +734,12 @@ def main(argv: list[str] | None = None) -> int:
         "--oracle",
         default=None,
         help="each log's own floor (the true model, nothing fitted) for these seeds, e.g. 0,1",
+    )
+    parser.add_argument(
+        "--draws",
+        type=int,
+        default=None,
+        help="with --oracle: this many quantisation draws per seed (the initial angles moved by a fraction of a count)",
     )
     args = parser.parse_args(argv)
     try:
@@ -672,8 +769,59 @@ def main(argv: list[str] | None = None) -> int:
         cov = coverage(args.coverage, 6.0)
         print(table(list(cov), [list(cov.values())]))
         return _written(args.json or RESULTS / "identify_coverage.json", cov)
+    if args.draws is not None and (args.oracle is None or args.draws < 2):
+        print(f"error: --draws needs --oracle and at least 2 draws, got {args.draws}", file=sys.stderr)
+        return 2
+    picked = {c.strip() for given in args.case for c in given.split(",")}
+    if args.oracle is not None and picked - set(ORACLE_CASES):
+        bad = ", ".join(sorted(picked - set(ORACLE_CASES)))
+        print(f"error: --oracle has no case(s) {bad}; it has {', '.join(ORACLE_CASES)}", file=sys.stderr)
+        return 2
+    cases_ = [c for c in ORACLE_CASES if not picked or c == "clean" or c in picked]
+    if args.oracle is not None and args.draws is not None:
+        import numpy as np
+
+        res = {str(sd): oracle_draws(cases_, sd, args.draws) for sd in seeds}
+        rows = []
+        for sd, d in res.items():
+            for c, v in d["R"].items():
+                a = np.asarray(v)
+                q = np.asarray(d["ratio"].get(c, [1.0] * a.size))
+                rows.append(
+                    [
+                        sd,
+                        c,
+                        a[0],
+                        a.mean(),
+                        a.std(ddof=1) / a.mean(),
+                        a.min(),
+                        a.max(),
+                        q[0],
+                        q.mean(),
+                        q.max(),
+                        float((q > 2.0).mean()),
+                    ]
+                )
+        print(
+            table(
+                [
+                    "seed",
+                    "case",
+                    "R draw 0",
+                    "mean",
+                    "CV",
+                    "min",
+                    "max",
+                    "R/clean draw 0",
+                    "mean",
+                    "max",
+                    "P(>2)",
+                ],
+                rows,
+            )
+        )
+        return _written(args.json or RESULTS / "identify_oracle_draws.json", res)
     if args.oracle is not None:
-        cases_ = [c for c in ORACLE_CASES if not args.case or c == "clean" or c in args.case]
         oracle = {str(sd): {c: oracle_floor(c, sd) for c in cases_} for sd in seeds}
         rows = [
             [sd, c, v["R"], v["arm"], v["pend"], v["R"] / r["clean"]["R"]]

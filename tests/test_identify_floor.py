@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from furuta_pin import get_rig, load_model
+from furuta_pin.errors import DataError
 from furuta_pin.identify.base_params import base_parameters, represent
 from furuta_pin.identify.data import MeasuredLog
 from furuta_pin.identify.effects import EffectContext
@@ -95,3 +96,24 @@ def test_settled_mask_covers_each_recording_end() -> None:
         set(range(s)) | set(range(a - 1 - s, a - 1)) | set(range(a, a + s)) | set(range(b - 1 - s, b - 1))
     )
     assert zero == expected
+
+
+def test_start_offset_is_another_quantisation_draw() -> None:
+    """``SyntheticSpec.start`` shifts the encoders' cells against one excitation's path (bench ``--draws``).
+
+    The encoders are incremental, zeroed at the start pose (``plant.sensors``): the first readings
+    are the start angles plus the centring half count. The arm's PD pulls the arm back to its
+    reference, so with exact angles the moved arm's path is the unshifted one within 0.05 counts
+    after 2 s, while its cells stay shifted by the start's 0.7 count.
+    """
+    da, dp = 2 * np.pi / RIG.counts_per_rev[0], 2 * np.pi / RIG.counts_per_rev[1]  # [rad] one count
+    log = generate(SyntheticSpec(duration=1.0, start=(0.7 * da, 0.4 * dp)))
+    assert log.theta_arm[0] == pytest.approx(1.2 * da, abs=1e-12)
+    assert log.theta_pend[0] == pytest.approx(np.pi + 0.9 * dp, abs=1e-12)
+    base = generate(SyntheticSpec(duration=4.0, counts_per_rev=EXACT))
+    moved = generate(SyntheticSpec(duration=4.0, counts_per_rev=EXACT, start=(0.7 * da, 0.4 * dp)))
+    assert moved.theta_arm[0] - base.theta_arm[0] == pytest.approx(0.7 * da, abs=1e-9)
+    late = base.t >= 2.0
+    assert np.abs(moved.theta_arm[late] - base.theta_arm[late]).max() < 0.05 * da
+    with pytest.raises(DataError, match="'start'"):
+        SyntheticSpec(start=(0.0, float("nan")))

@@ -137,6 +137,11 @@ class SyntheticSpec:
         substep: RK4 substep [s].
         outside: torques outside the library, as ``--candidate`` expressions in N m
             (``"arm: 2e-3*sin(24*theta_arm + 0.3)"``, :mod:`.candidate`).
+        start: the true arm and pendulum angles at the start, added to the hanging ``(0, pi)``
+            [rad]. The encoders are incremental, zeroed at the start pose, and the arm's PD pulls
+            the arm back to its reference's path within about a second: a fraction of a count is
+            another draw of the arm's quantisation on the same excitation (the undamped pendulum
+            keeps a swing of a few tenths of its offset).
     """
 
     rig: str | Rig = "hernandez_guzman"
@@ -151,6 +156,7 @@ class SyntheticSpec:
     seed: int = 0
     substep: float = 0.00125  # [s]
     outside: tuple[str, ...] = ()
+    start: tuple[float, float] = (0.0, 0.0)  # [rad] arm, pendulum offsets of the initial angles
 
     def __post_init__(self) -> None:
         bad = sorted(set(self.effects) - set(LIBRARY))
@@ -161,6 +167,8 @@ class SyntheticSpec:
         )
         if badp:
             raise DataError(f"SyntheticSpec field 'param_errors': unknown key(s) {', '.join(badp)}")
+        if len(self.start) != 2 or not all(math.isfinite(a) for a in self.start):
+            raise DataError(f"SyntheticSpec field 'start' must be two finite angles, got {self.start!r}")
 
 
 def _rig(spec: str | Rig) -> Rig:
@@ -244,7 +252,7 @@ def generate(spec: SyntheticSpec) -> MeasuredLog:
     cpr = spec.counts_per_rev if spec.counts_per_rev is not None else nominal.counts_per_rev
     sensors = SensorConfig(counts_per_rev=cpr, noise_std=spec.noise_std, velocity="backward", seed=spec.seed)
     cfg = SimConfig(ts=spec.ts, duration=spec.duration, substep=spec.substep)
-    x0 = np.array([0.0, math.pi, 0.0, 0.0])
+    x0 = np.array([spec.start[0], math.pi + spec.start[1], 0.0, 0.0])
     log = Simulator(Plant(model, comps), ctrl, cfg, sensors).run(x0)
     assert log.x_meas is not None
     theta = log.x_meas[:, :2].copy()
