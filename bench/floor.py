@@ -11,7 +11,9 @@ of the equation (the metric), which no fit can go below.
 
 Rows (held-out ``R = hypot(rms_arm, rms_pend)`` of the filtered residual [N m]):
 
-* the tool; the tool without the recording-end mask (``RegressionConfig(settle=False)``);
+* the tool (the readings dequantised below one count, ``RegressionConfig.dequantise``); the
+  readings as recorded (``dequantise=False``, the tool before); the tool without the
+  recording-end mask (``RegressionConfig(settle=False)``);
 * the same log with the simulator's exact angles (no quantisation) and with the exact
   angles *and* rates (only the trapezoid balance's discretisation left);
 * the held torque shifted by half a sample (the reference's step 4), with exact and quantised angles;
@@ -161,6 +163,11 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
         return _Case(_log_with(log, theta, "variant"), model, rig, reg, bp, beta_t, cfg, phi, tau)
 
     tool = add("tool", run(quant))
+    add("readings as recorded, not dequantised (before)", run(quant, replace(base, dequantise=False)))
+    add(
+        "arm encoder quantised only, not dequantised",
+        run(np.column_stack((quant[:, 0], exact[:, 1])), replace(base, dequantise=False)),
+    )
     add("tool, recording ends not masked (before)", run(quant, replace(base, settle=False)))
     add("exact angles", run(exact))
     add("exact angles, ends not masked", run(exact, replace(base, settle=False)))

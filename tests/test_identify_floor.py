@@ -3,7 +3,7 @@
 A synthetic plant knows its true inertias; expressed in the URDF's base parameters
 (:func:`furuta_pin.identify.base_params.represent`) they give the residual that no fit can go
 below. docs/identification.md, "The clean floor, step by step", has the measurements
-(``python bench/floor.py --seeds 0,3``).
+(``python bench/floor.py --seeds 0,1,2,3,4,5``).
 """
 
 from __future__ import annotations
@@ -67,14 +67,20 @@ def test_recording_start_leaves_no_transient(seed3: SyntheticSpec) -> None:
 def test_fit_on_clean_log_close_to_truth(seed3: SyntheticSpec) -> None:
     """On the quantised clean log the fit's held-out ``R`` is within 25 % of the truth's (1.52x before the mask).
 
-    The truth's held-out ``R`` is the floor of the equation itself (the arm encoder's
-    quantisation through ``F``, 2.2e-5 N m here): within [1, 2] times the white-quantisation
-    estimate ``Q`` of one count through the filter (1.72e-5 N m on this log).
+    The truth's held-out ``R`` is the floor of the equation itself, set by the arm encoder's
+    quantisation through ``F``. On the readings as recorded it is 2.2e-5 N m here, within [1, 2]
+    times the white-quantisation estimate ``Q`` of one count through the filter (1.72e-5 N m
+    on this log). The reconstruction below one count (``RegressionConfig.dequantise``) takes
+    it to 1.41e-5 N m, 0.64 of the readings' floor and below ``Q``: the readings' error is no
+    longer the angles' error.
     """
-    train, hold, fit = _floor(seed3, RegressionConfig())
-    assert fit <= 1.25 * hold, (fit, hold)
+    _, raw, raw_fit = _floor(seed3, RegressionConfig(dequantise=False))
     q = 1.72e-5  # [N m] bench/identify.py quantisation_floor on this log
-    assert q <= hold <= 2 * q, hold
+    assert q <= raw <= 2 * q, raw
+    assert raw_fit <= 1.25 * raw, (raw_fit, raw)
+    _, hold, fit = _floor(seed3, RegressionConfig())
+    assert fit <= 1.25 * hold, (fit, hold)
+    assert hold <= 0.75 * raw, (hold, raw)
 
 
 def test_settled_mask_covers_each_recording_end() -> None:

@@ -12,8 +12,10 @@ that is linear in the parameters.
 Method (the *filtered momentum* form, Gautier's filtered dynamic model, with the
 exact zero-order hold of the input):
 
-1. Smooth the angles with a zero-phase Butterworth low-pass (``smooth_cutoff``)
-   and take the rates with a 5-point central difference of the smoothed angles.
+1. Reconstruct the angles below one encoder count (:mod:`furuta_pin.identify.dequantise`:
+   the posterior mean of a smooth motion inside each reading's count cell), smooth them with
+   a zero-phase Butterworth low-pass (``smooth_cutoff``) and take the rates with a 5-point
+   central difference of the smoothed angles.
 2. Integrate the Euler-Lagrange equations ``dp/dt = tau + dL/dq`` (see
    :mod:`furuta_pin.identify.momentum`) over each hold interval
    ``[t_k, t_{k+1}]``. The commanded torque is constant there (ZOH), so
@@ -47,6 +49,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -55,9 +58,10 @@ from scipy import signal
 
 from furuta_pin.errors import DataError
 from furuta_pin.identify.data import MeasuredLog
+from furuta_pin.identify.dequantise import dequantise
 from furuta_pin.identify.momentum import MomentumRegressor, interval_balance
 
-__all__ = ["Prepared", "RegressionConfig", "prepare", "rates"]
+__all__ = ["Prepared", "RegressionConfig", "prepare", "rates", "reading_angles", "recording_starts"]
 
 logger = logging.getLogger(__name__)
 
@@ -82,6 +86,13 @@ class RegressionConfig:
         settle: weight out the intervals near each recording's ends whose rates the angle
             smoother's padding reaches (:attr:`Prepared.settled`); False keeps them, the earlier
             form, kept so that ``bench/floor.py`` can measure it.
+        dequantise: reconstruct each angle below one count before smoothing, where its readings
+            lie on an encoder's lattice (:func:`furuta_pin.identify.dequantise.dequantise`);
+            False smooths the readings as recorded (the earlier form, kept so that
+            ``bench/floor.py`` can measure it).
+        snap: the reconstruction's prior scale of each joint's fourth difference per ``ts^4``
+            (arm, pendulum) [rad/s^4]; chosen on the clean logs of seeds 0 to 5 (docs/identification.md,
+            "The clean floor, step by step").
     """
 
     cutoff: float = 2.5  # [Hz]
@@ -93,6 +104,8 @@ class RegressionConfig:
     holdout: float = 0.3  # [-]
     integrated: bool = True
     settle: bool = True
+    dequantise: bool = True
+    snap: tuple[float, float] = (3.6e4, 1.45e4)  # [rad/s^4]
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.cutoff) and self.cutoff > 0):
@@ -103,6 +116,10 @@ class RegressionConfig:
             )
         if not 0.05 <= self.holdout <= 0.6:
             raise DataError(f"RegressionConfig field 'holdout' must be in [0.05, 0.6], got {self.holdout!r}")
+        if not (len(self.snap) == 2 and all(np.isfinite(s) and s > 0 for s in self.snap)):
+            raise DataError(
+                f"RegressionConfig field 'snap' must be two values > 0 rad/s^4, got {self.snap!r}"
+            )
         if self.edge is not None and not self.edge >= 0:
             raise DataError(f"RegressionConfig field 'edge' must be >= 0 s, got {self.edge!r}")
 
@@ -166,9 +183,10 @@ class Prepared:
         log: the measured log.
         config: the regression settings.
         ts: sample period [s].
-        q: smoothed angles at the samples, (N, 2) [rad].
+        q: smoothed angles at the samples (of the dequantised readings, :attr:`RegressionConfig.dequantise`),
+            (N, 2) [rad].
         v: rates at the samples, (N, 2) [rad/s].
-        v_slow: rates of the angles smoothed at ``friction_cutoff``, (N, 2) [rad/s].
+        v_slow: rates of the readings as recorded, smoothed at ``friction_cutoff``, (N, 2) [rad/s].
         tau: commanded torque per interval, (n,) with ``n = N - 1`` [N m].
         phi: interval regressor of the standard parameters, (n, 2, 20) [N m per unit].
         split: the first interval of the held-out segment.
@@ -212,8 +230,7 @@ class Prepared:
         if not self.config.settle:
             return w
         s = settle_intervals(self.config, self.ts)
-        seg = self.log.segment
-        starts = [0] if seg is None else [0, *(np.flatnonzero(np.diff(seg) != 0) + 1).tolist()]
+        starts = recording_starts(self.log)
         stops = [*starts[1:], self.log.n]
         for a, b in zip(starts, stops):  # samples [a, b): intervals a .. b - 2 lie inside the recording
             w[a : min(a + s, self.n)] = 0.0
@@ -277,14 +294,36 @@ class Prepared:
         return out
 
 
+def recording_starts(log: MeasuredLog) -> list[int]:
+    """The first sample of each recording of ``log`` (a run of equal ``segment`` labels) [-]."""
+    seg = log.segment
+    return [0] if seg is None else [0, *(np.flatnonzero(np.diff(seg) != 0) + 1).tolist()]
+
+
+def reading_angles(
+    log: MeasuredLog, config: RegressionConfig, pieces: Sequence[tuple[int, int]]
+) -> np.ndarray:
+    """The angles the regression smooths, (N, 2) [rad]: the readings, dequantised when ``config.dequantise``.
+
+    Each recording ``[a, b)`` of ``pieces`` is reconstructed alone
+    (:func:`furuta_pin.identify.dequantise.dequantise`); the rest detector and ``v_slow`` keep the
+    readings as recorded.
+    """
+    if not config.dequantise:
+        return log.q
+    return np.column_stack([dequantise(log.q[:, j], log.ts, config.snap[j], pieces) for j in range(2)])
+
+
 def prepare(log: MeasuredLog, regressor: MomentumRegressor, config: RegressionConfig) -> Prepared:
-    """Smooth the angles, build the interval regressor and split the log.
+    """Dequantise and smooth the angles, build the interval regressor and split the log.
 
     Raises:
         DataError: a segment is too short to keep anything after the filter's edges.
     """
     ts = log.ts
-    q = _smooth(log.q, ts, config.smooth_cutoff, config.smooth_order)
+    starts = recording_starts(log)
+    angles = reading_angles(log, config, list(zip(starts, [*starts[1:], log.n])))
+    q = _smooth(angles, ts, config.smooth_cutoff, config.smooth_order)
     v = rates(q, ts)
     P = regressor.momentum(q, v)
     H = regressor.lagrangian_force(q, v)

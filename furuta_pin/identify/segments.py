@@ -53,6 +53,7 @@ from furuta_pin.identify.regression import (
     noise_bandwidth,
     prepare,
     rates,
+    reading_angles,
 )
 
 __all__ = [
@@ -355,10 +356,15 @@ def prepare_segments(
     q = np.empty((log.n, 2))
     v = np.empty((log.n, 2))
     v_slow = np.empty((log.n, 2))
+    angles = reading_angles(log, config, segs)
     for a, b in segs:
         raw = log.q[a:b]
         long_enough = b - a > SMOOTH_MIN  # a left-out segment may be too short for the smoother's padding
-        q[a:b] = _smooth(raw, ts, config.smooth_cutoff, config.smooth_order) if long_enough else raw
+        q[a:b] = (
+            _smooth(angles[a:b], ts, config.smooth_cutoff, config.smooth_order)
+            if long_enough
+            else angles[a:b]
+        )
         v[a:b] = rates(q[a:b], ts)
         slow = _smooth(raw, ts, config.friction_cutoff, config.smooth_order) if long_enough else raw
         v_slow[a:b] = rates(slow, ts)
