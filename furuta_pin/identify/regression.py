@@ -40,9 +40,10 @@ The torque residual (N m, per joint) is
 the filtered measured torque (``tau_pend = 0``) minus the filtered torque the
 model needs along the measured motion. ``torque_rmse_*`` is its RMS on the
 held-out segment. On a clean simulated log at 1600/4000 counts per revolution
-and 200 Hz the floor is 0.08 to 0.18 % of the RMS commanded torque over excitation
-seeds 0 to 5, of which the arm encoder's quantisation alone leaves about 0.15 % (docs/identification.md,
-"The clean floor, step by step").
+and 200 Hz the floor is 0.07 to 0.10 % of the RMS commanded torque over excitation
+seeds 0 to 5 (0.08 to 0.18 % on the readings as recorded), nearly all of it the arm
+encoder's quantisation that the reconstruction leaves (docs/identification.md, "The clean
+floor, step by step").
 """
 
 from __future__ import annotations
