@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, stuck_intervals
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, reaction_set
 from furuta_pin.model.friction import CoulombViscous
 
 __all__ = ["EFFECT", "EPS", "CoulombArm"]
@@ -46,6 +46,7 @@ class CoulombArm(Effect):
 
     name = "coulomb_arm"
     summary = "e_arm = -tau_c sgn(v) while sliding (tau_pos for v > 0, tau_neg for v < 0), set-valued at rest"
+    arm_level = True
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
         """Two columns: the law's sliding torque per unit (+) and (-) level, sign regularised by :data:`EPS`."""
@@ -57,7 +58,7 @@ class CoulombArm(Effect):
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
         """Where the arm sticks or crawls."""
-        return stuck_intervals(ctx.prepared)
+        return reaction_set(ctx, self.name)
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
         """``{"tau_pos", "tau_neg"}`` [N m]."""
