@@ -20,10 +20,13 @@ fitted levels are the plant's ``tau_c`` (the round-trip test identifies a log si
 the set-valued law and finds them back).
 
 Sticking. While the arm sticks, the friction is set-valued: its torque is the reaction of
-``dtheta_arm = 0``, not a function of the measured velocity. In those intervals
-(:func:`.base.stuck_intervals`) the arm's torque is the reaction, on the training and the
-held-out segment alike (:meth:`furuta_pin.identify.fit.Fitter._rows`); the reaction is not
-a parameter of the effect.
+``dtheta_arm = 0``, not a function of the measured velocity. In those intervals the arm's
+torque is the reaction, on the training and the held-out segment alike
+(:meth:`furuta_pin.identify.fit.Fitter._rows`); the reaction is not a parameter of the
+effect. The intervals (:func:`.base.reaction_set`) are the reading's rests
+(:func:`.base.stuck_intervals`) and the stops the fitted levels themselves predict at the
+reversals (:func:`.base.law_stops`, the band ``[-tau_neg, tau_pos]``), found by the
+selection's fixed point (:func:`furuta_pin.identify.select.fit_effect`).
 """
 
 from __future__ import annotations
