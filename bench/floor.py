@@ -145,7 +145,7 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
     bp = base_parameters(model, reg)
     beta_t, misfit = represent(bp, model, truth_model)
     tau_rms = float(np.sqrt(np.mean(log.tau**2)))
-    base = RegressionConfig()
+    base = RegressionConfig(dequantise=True)  # the reconstruction of step 6 (off in the tool by default)
     exact = np.asarray(sim.x[:, :2])
     quant = np.column_stack((log.theta_arm, log.theta_pend))
     delta = 2.0 * np.pi / np.asarray(rig.counts_per_rev, dtype=float)

@@ -79,7 +79,7 @@ def test_fit_on_clean_log_close_to_truth(seed3: SyntheticSpec) -> None:
     q = 1.72e-5  # [N m] bench/identify.py quantisation_floor on this log
     assert q <= raw <= 2 * q, raw
     assert raw_fit <= 1.25 * raw, (raw_fit, raw)
-    _, hold, fit = _floor(seed3, RegressionConfig())
+    _, hold, fit = _floor(seed3, RegressionConfig(dequantise=True))
     assert fit <= 1.25 * hold, (fit, hold)
     assert hold <= 0.75 * raw, (hold, raw)
 
