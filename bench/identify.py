@@ -308,22 +308,21 @@ def quantisation_floor(log: Any, model: Any, counts: tuple[int, int]) -> float:
     return float(np.sqrt(rows.sum()))
 
 
-ORACLE_CASES = (
-    "clean",
-    "viscous_arm",
-    "viscous_pendulum",
-    "torque_gain",
-    "input_delay",
-    "arm_spring",
-    "pendulum_offset",
-    "base_tilt",
-    "motor_electrical",
-    "spring+pendulum",
-    "tilt+offset+gain",
-    "viscous+offset+pendulum",
-    "ripple",
-    "quadratic_drag",
-)  # every case but the friction ones, whose stuck intervals have no planted reaction to evaluate
+def _oracle_cases() -> list[str]:
+    """The cases :func:`oracle_floor` evaluates: every case of the tests but the arm-friction ones, and the outside ones.
+
+    A friction effect's stuck intervals (those whose effect declares rest reactions,
+    :meth:`Effect.reaction_intervals`) have no planted reaction to evaluate.
+    """
+    from furuta_pin.identify.effects import Effect, registry
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    import test_identify_effects as cases
+
+    def reacts(name: str) -> bool:
+        return type(registry()[name]).reaction_intervals is not Effect.reaction_intervals
+
+    return [c for c, effects in cases.CASES.items() if not any(map(reacts, effects))] + list(OUTSIDE)
 
 
 def _planted_coefficients(name: str, p: dict[str, float]) -> tuple[dict[str, float], list[float]]:
@@ -773,11 +772,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --draws needs --oracle and at least 2 draws, got {args.draws}", file=sys.stderr)
         return 2
     picked = {c.strip() for given in args.case for c in given.split(",")}
-    if args.oracle is not None and picked - set(ORACLE_CASES):
-        bad = ", ".join(sorted(picked - set(ORACLE_CASES)))
-        print(f"error: --oracle has no case(s) {bad}; it has {', '.join(ORACLE_CASES)}", file=sys.stderr)
+    oracle_cases = _oracle_cases() if args.oracle is not None else []
+    if args.oracle is not None and picked - set(oracle_cases):
+        bad = ", ".join(sorted(picked - set(oracle_cases)))
+        print(f"error: --oracle has no case(s) {bad}; it has {', '.join(oracle_cases)}", file=sys.stderr)
         return 2
-    cases_ = [c for c in ORACLE_CASES if not picked or c == "clean" or c in picked]
+    cases_ = [c for c in oracle_cases if not picked or c == "clean" or c in picked]
     if args.oracle is not None and args.draws is not None:
         import numpy as np
 
