@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import test_identify_effects as cases  # noqa: E402
 import test_identify_roundtrip as rt  # noqa: E402
 
-import furuta_pin.identify.effects.coulomb_arm as coulomb_module  # noqa: E402
+import furuta_pin.identify.effects.base as base_module  # noqa: E402
 from furuta_pin.identify import synthetic  # noqa: E402
 from furuta_pin.identify.effects.base import stuck_intervals  # noqa: E402
 from furuta_pin.identify.fit import Active, Fitter, kernel_trace  # noqa: E402
@@ -102,10 +102,10 @@ def fit_row(label: str, seed: int) -> str:
         return log_holder["log"]
 
     rt.generate = recording  # type: ignore[assignment]
-    detector = coulomb_module.stuck_intervals
+    detector = base_module.stuck_intervals
     reaction = Fitter._reaction
     if label == "oracle":
-        coulomb_module.stuck_intervals = lambda prep: log_holder["rests"]  # type: ignore[assignment]
+        base_module.stuck_intervals = lambda prep: log_holder["rests"]  # type: ignore[assignment]
     if label == "none":
         Fitter._reaction = lambda self, active: None  # type: ignore[method-assign,assignment]
     try:
@@ -123,7 +123,7 @@ def fit_row(label: str, seed: int) -> str:
         f_counted = fitter.reaction_dof(final.active, "train")
     finally:
         rt.generate = generate  # type: ignore[assignment]
-        coulomb_module.stuck_intervals = detector  # type: ignore[assignment]
+        base_module.stuck_intervals = detector  # type: ignore[assignment]
         Fitter._reaction = reaction  # type: ignore[method-assign]
     worst, worst_s, shown = 0.0, 0.0, []
     s_ratio = gravity_ratio()

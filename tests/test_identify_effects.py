@@ -252,3 +252,84 @@ def test_rest_reaction_is_free() -> None:
     np.testing.assert_allclose(b.coeffs[0], a.coeffs[0], rtol=1e-8, atol=1e-12)
     assert b.combined_holdout() == pytest.approx(a.combined_holdout(), rel=1e-6)
     assert first.nominal.combined_holdout() != pytest.approx(second.nominal.combined_holdout(), rel=1e-3)
+
+
+def _context(log: object, model: object) -> object:
+    """The effect context of ``log`` for ``model``, as :func:`identify` builds it."""
+    from furuta_pin.identify.base_params import base_parameters
+    from furuta_pin.identify.effects import EffectContext
+    from furuta_pin.identify.momentum import MomentumRegressor
+    from furuta_pin.identify.regression import RegressionConfig
+    from furuta_pin.identify.segments import prepare_segments
+
+    regressor = MomentumRegressor(model)  # type: ignore[arg-type]
+    bp = base_parameters(model, regressor)  # type: ignore[arg-type]
+    prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)  # type: ignore[arg-type]
+    return EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])  # type: ignore[arg-type]
+
+
+def test_holding_drive_matches_pinocchio_rnea() -> None:
+    """The drive on a held arm against Pinocchio's RNEA, solved for the free pendulum's acceleration.
+
+    Reference: at each interval's mean state with the arm's rate zero, ``rnea(q, (0, v_p), (0, a))`` is
+    affine in ``a``; its pendulum row equal to the pendulum's other torque fixes ``a``, and its arm row is
+    the torque holding the arm takes. The drive is the command plus the arm's other torque minus that.
+    """
+    from furuta_pin.identify.effects.base import holding_drive
+
+    rig = get_rig("hernandez_guzman")
+    model = load_model(rig)
+    log = generate(SyntheticSpec(duration=4.0, effects=CASES["coulomb_arm"], param_errors=ERRORS))
+    ctx = _context(log, model)
+    prep = ctx.prepared  # type: ignore[attr-defined]
+    other = np.random.default_rng(3).normal(scale=0.01, size=(prep.n, 2))
+    drive = holding_drive(ctx, ctx.bp.nominal, other)  # type: ignore[arg-type,attr-defined]
+    q, v = prep.interval_mean(prep.q), prep.interval_mean(prep.v)
+    ref = np.empty(prep.n)
+    for k in range(0, prep.n):
+        vk = np.array([0.0, v[k, 1]])
+        r0 = model.rnea(q[k], vk, np.zeros(2))
+        r1 = model.rnea(q[k], vk, np.array([0.0, 1.0])) - r0
+        a = (other[k, 1] - r0[1]) / r1[1]
+        ref[k] = prep.tau[k] + other[k, 0] - (r0[0] + r1[0] * a)
+    np.testing.assert_allclose(drive, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+def test_law_stops_find_the_short_stops_the_reading_misses() -> None:
+    """The Coulomb law's event rule finds the plant's stops at reversals that the run-length detector misses.
+
+    Reference: the simulator's own arm rate (the intervals whose both ends move below 5e-3 rad/s, as
+    ``bench/roundtrip_causes.py`` records them) on the 12 s Coulomb log of excitation seed 5, where the
+    arm stops for one or two samples at reversals. With the true rig and the planted levels the drive
+    lies inside the band at the true rests, and the law's stops united with the reading's rests cover
+    every true rest interval; the reading alone misses some.
+    """
+    from furuta_pin.identify import synthetic
+    from furuta_pin.identify.effects.base import holding_drive, law_stops, stuck_intervals
+
+    recorded: dict[str, np.ndarray] = {}
+    run = synthetic.Simulator.run
+
+    def recording(self: object, x0: np.ndarray) -> object:
+        out = run(self, x0)  # type: ignore[arg-type]
+        recorded["x"] = np.asarray(out.x)
+        return out
+
+    synthetic.Simulator.run = recording  # type: ignore[method-assign,assignment]
+    try:
+        spec = SyntheticSpec(duration=12.0, effects=CASES["coulomb_arm"], param_errors=ERRORS, seed=5)
+        log = generate(spec)
+    finally:
+        synthetic.Simulator.run = run  # type: ignore[method-assign]
+    slow = np.abs(recorded["x"][:, 2]) < 5e-3
+    true = np.flatnonzero(slow[1:] & slow[:-1])
+    ctx = _context(log, load_model(true_rig(SyntheticSpec(param_errors=ERRORS))))
+    prep = ctx.prepared  # type: ignore[attr-defined]
+    drive = holding_drive(ctx, ctx.bp.nominal, np.zeros((prep.n, 2)))  # type: ignore[arg-type,attr-defined]
+    level = CASES["coulomb_arm"]["coulomb_arm"]
+    band = (level["tau_pos"], level["tau_neg"])
+    rests = stuck_intervals(prep)
+    both = np.union1d(rests, law_stops(prep, drive, band))
+    assert true.size > 20
+    assert np.setdiff1d(true, rests).size >= 3  # the reading's rests miss short stops here
+    assert np.setdiff1d(true, both).size == 0

@@ -62,7 +62,7 @@ import numpy as np
 from scipy import signal
 from scipy.optimize import lsq_linear
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, holding_drive, law_stops
 
 __all__ = ["Active", "FitResult", "Fitter"]
 
@@ -487,6 +487,27 @@ class Fitter:
         params = [a.effect.params(ci, a.settings) for a, ci in zip(active, coeffs)]
         beta = self.ctx.bp.nominal.copy()
         return FitResult(list(active), beta, list(coeffs), params, res["train"], res["holdout"], 1.0, [], 1.0)
+
+    def law_stops(self, fit: FitResult, i: int) -> np.ndarray | None:
+        """The stops the fitted arm law of ``fit.active[i]`` predicts (:func:`.effects.base.law_stops`), or None.
+
+        The drive (:func:`.effects.base.holding_drive`) is computed with the fit's base
+        parameters and the interval torques of its other effects, the arm's friction laws
+        (those with :meth:`Effect.arm_friction` fields: zero at rest) left out.
+        """
+        band = fit.active[i].effect.static_band(fit.params[i])
+        if band is None:
+            return None
+        other = np.zeros((self.ctx.n, 2))
+        for a, c, p in zip(fit.active, fit.coeffs, fit.params):
+            if a.effect.arm_friction(p) is not None:
+                continue
+            d = self.design(a)
+            other += d.columns @ c
+            if d.offset is not None:
+                other += d.offset
+        drive = holding_drive(self.ctx, fit.beta, other)
+        return law_stops(self.ctx.prepared, drive, band)
 
     def effect_columns(self, fit: FitResult) -> tuple[np.ndarray, np.ndarray]:
         """The filtered effect columns of ``fit`` on the training and held-out rows, ``(2 m, k)`` each.

@@ -122,13 +122,7 @@ class MomentumRegressor:
         """RNEA regressor ``M a + C v + g`` rebuilt from the polynomial (for the self-check)."""
         qs = np.array([q])
         M = self.mass(qs)[0]
-        g = self.gravity(qs)[0]
-        dM = self._mass_derivative(qs)[0]  # d/dtheta_pend
-        # C v = dM/dt v - 1/2 d/dq (v^T M v):  dM/dt = dM/dp * vp
-        Mdot_v = np.einsum("ijk,j->ik", dM, v) * v[1]
-        dT = np.zeros((2, N_STANDARD))
-        dT[1] = 0.5 * np.einsum("i,ijk,j->k", v, dM, v)
-        out: np.ndarray = np.einsum("ijk,j->ik", M, a) + Mdot_v - dT + g
+        out: np.ndarray = np.einsum("ijk,j->ik", M, a) + self.bias(qs, np.array([v]))[0]
         return out
 
     # ------------------------------------------------------------------ batches
@@ -151,6 +145,18 @@ class MomentumRegressor:
         out: np.ndarray = np.einsum(
             "nb,bijk,nj->nik", _basis(np.asarray(q)[:, 1]), self._mass_c, np.asarray(v)
         )
+        return out
+
+    def bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Regressor of the RNEA bias ``C(q, v) v + g(q)`` (the torque at zero acceleration), shape (N, 2, 20).
+
+        ``C v = dM/dt v - 1/2 d/dq (v^T M v)`` with ``dM/dt = dM/dtheta_pend * v_pend``
+        (Acosta (2.20)): ``rnea(q, v, a) = M(q) a + bias(q, v)``.
+        """
+        v = np.asarray(v)
+        dM = self._mass_derivative(q)  # d/dtheta_pend
+        out: np.ndarray = np.einsum("nijk,nj->nik", dM, v) * v[:, 1, None, None] + self.gravity(q)
+        out[:, 1] -= 0.5 * np.einsum("ni,nijk,nj->nk", v, dM, v)
         return out
 
     def lagrangian_force(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from furuta_pin.identify.effects.base import Effect
+from furuta_pin.identify.effects.base import LAW_STOPS, Effect
 from furuta_pin.identify.fit import Active, FitResult, Fitter
 
 __all__ = ["SelectionConfig", "Step", "fit_effect", "select", "significance"]
@@ -92,11 +92,14 @@ def n_effective(fitter: Fitter, segment: str = "holdout") -> float:
     return 2.0 * prep.n_independent(m)
 
 
-def fit_effect(fitter: Fitter, base: list[Active], effect: Effect) -> FitResult:
-    """Fit ``effect`` on top of ``base``: best training RSS over its settings, then refined."""
+LAW_ROUNDS = 3  # [-] most refits of an arm-friction effect with the stops its own fitted law predicts
+
+
+def _search(fitter: Fitter, base: list[Active], effect: Effect, start: dict[str, float] | None) -> FitResult:
+    """Best training RSS over the effect's settings (or from ``start`` alone), then refined."""
     best: FitResult | None = None
     best_settings: dict[str, float] = {}
-    for settings in effect.candidates(fitter.ctx):
+    for settings in effect.candidates(fitter.ctx) if start is None else [start]:
         r = fitter.fit([*base, Active(effect, settings)])
         if best is None or r.rss_train < best.rss_train:
             best, best_settings = r, settings
@@ -108,6 +111,31 @@ def fit_effect(fitter: Fitter, base: list[Active], effect: Effect) -> FitResult:
     refined = effect.refine(fitter.ctx, best_settings, cost)
     if refined != best_settings:
         best = fitter.fit([*base, Active(effect, refined)])
+    return best
+
+
+def fit_effect(fitter: Fitter, base: list[Active], effect: Effect) -> FitResult:
+    """Fit ``effect`` on top of ``base``: best training RSS over its settings, then refined.
+
+    An arm-friction effect with a static band (:meth:`Effect.static_band`) is refitted
+    to a fixed point of its own law's stops: from the reading's rests alone, the fitted
+    law predicts where the arm sticks (:meth:`.fit.Fitter.law_stops`), those stops join
+    its reaction intervals (:func:`.effects.base.reaction_set`), and the fit is repeated
+    from the last settings, until the stops repeat or :data:`LAW_ROUNDS` refits.
+    """
+    key = LAW_STOPS + effect.name
+    fitter.ctx.cache.pop(key, None)
+    best = _search(fitter, base, effect, None)
+    for _ in range(LAW_ROUNDS):
+        stops = fitter.law_stops(best, len(best.active) - 1)
+        if stops is None:
+            break
+        old = fitter.ctx.cache.get(key)
+        if old is not None and np.array_equal(np.asarray(old), stops):
+            break
+        fitter.ctx.cache[key] = stops
+        best = _search(fitter, base, effect, best.active[-1].settings)
+    logger.debug("%s: %d law stops", effect.name, np.asarray(fitter.ctx.cache.get(key, [])).size)
     return best
 
 
@@ -186,6 +214,8 @@ def _pair(
     for i, a in enumerate(names):
         for b in names[i + 1 :] + (rest if i == 0 else []):
             ea, eb = by_name[a], by_name[b]
+            if ea.arm_level and eb.arm_level:  # one friction law on the arm (_remaining)
+                continue
             one = alone[a]
             two = fit_effect(fitter, one.active, eb)
             k = _k(ea, one) + _k(eb, two)
@@ -201,6 +231,18 @@ def _pair(
                     first = Step(a, one, float("nan"), float("nan"), float("nan"))
                     best = (first, Step(b, two, f, p, gain))
     return best
+
+
+def _remaining(pool: list[Effect], current: FitResult) -> list[Effect]:
+    """The candidates left once ``current``'s effects are in the model.
+
+    Its own effects leave the pool, and so does every other effect of the arm friction's
+    level (:attr:`Effect.arm_level`) once one is in: the arm has one friction law
+    (:func:`.effects.base.arm_friction_law` refuses Coulomb and LuGre levels together).
+    """
+    names = {a.effect.name for a in current.active}
+    level = any(a.effect.arm_level for a in current.active)
+    return [e for e in pool if e.name not in names and not (level and e.arm_level)]
 
 
 def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None = None) -> Selection:
@@ -238,21 +280,27 @@ def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None
             out.improvements.append(current.combined_holdout() - first.fit.combined_holdout())
             out.improvements.append(first.fit.combined_holdout() - second.fit.combined_holdout())
             current = second.fit
-            pool = [e for e in pool if e.name not in (first.name, second.name)]
+            pool = _remaining(pool, current)
             logger.info("added the pair %s + %s", first.name, second.name)
             continue
         best = min(eligible, key=lambda s: s.fit.rss_holdout)
         out.improvements.append(current.combined_holdout() - best.fit.combined_holdout())
         current = best.fit
-        pool = [e for e in pool if e.name != best.name]
+        pool = _remaining(pool, current)
         logger.info("added %s: %s", best.name, best.fit.params[-1])
     # one round of joint refinement of the nonlinear settings
     for i, a in enumerate(list(current.active)):
         if len(a.effect.candidates(fitter.ctx)) > 1:
             others = [b for j, b in enumerate(current.active) if j != i]
+            key = LAW_STOPS + a.effect.name
+            kept = fitter.ctx.cache.get(key)
             r = fit_effect(fitter, others, a.effect)
             if r.rss_train < current.rss_train:
                 order = [*others[:i], r.active[-1], *others[i:]]
                 current = fitter.fit(order)
+            elif kept is None:  # the current fit's reaction intervals
+                fitter.ctx.cache.pop(key, None)
+            else:
+                fitter.ctx.cache[key] = kept
     out.fit = current
     return out

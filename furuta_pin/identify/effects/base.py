@@ -139,6 +139,8 @@ class Effect(ABC):
         requires: log columns the effect needs (e.g. ``("voltage",)``).
         anchors_scale: the effect is a torque gain; the fit then holds the inertia scale.
         n_nonlinear: number of nonlinear settings (counted as parameters in the F-test).
+        arm_level: the effect gives the arm friction's Coulomb or static level; the arm has one
+            friction law (:func:`arm_friction_law`), so a model holds at most one such effect.
     """
 
     name: ClassVar[str] = "effect"
@@ -146,6 +148,7 @@ class Effect(ABC):
     requires: ClassVar[tuple[str, ...]] = ()
     anchors_scale: ClassVar[bool] = False
     n_nonlinear: ClassVar[int] = 0
+    arm_level: ClassVar[bool] = False  # the arm friction's static level: at most one such effect
 
     def available(self, ctx: EffectContext) -> bool:
         """Whether the log has what the effect needs."""
@@ -183,6 +186,24 @@ class Effect(ABC):
         """
         return None
 
+    def static_band(self, params: dict[str, float]) -> tuple[float, float] | None:
+        """The breakaway levels ``(pushed +, pushed -)`` [N m] of this effect's arm law at rest, or None.
+
+        An arm whose rate reaches zero sticks while the torque that would move it lies inside
+        this band (:func:`law_stops`). From the effect's own :meth:`arm_friction` fields: the
+        Coulomb levels, or LuGre's ``tau_s``; None for a law without a static level.
+        """
+        fields = self.arm_friction(params)
+        if fields is None:
+            return None
+        law = arm_friction_law([fields])
+        if isinstance(law, LuGreParams):
+            ts = law.tau_s
+            return (float(ts[0]), float(ts[1])) if isinstance(ts, tuple) else (float(ts), float(ts))
+        if law is None or law.breakaway(1.0) == law.breakaway(-1.0) == 0.0:
+            return None
+        return law.breakaway(1.0), law.breakaway(-1.0)
+
     def implausible(self, params: dict[str, float]) -> str | None:
         """A reason why the parameters are not physical, or None."""
         return None
@@ -218,6 +239,7 @@ class Effect(ABC):
 STICK_RUN = 8  # [samples] a run of at least this many identical raw arm readings may hold a rest (< 1 count / 8 samples)
 STICK_MARGIN = 2  # [samples] run ends excluded from the rest: the arm may still creep within the count there
 STICK_DILATION = 3  # [intervals] the stop and breakaway transitions around a rest
+STOP_WINDOW = 2  # [intervals] how far the smoothed rate's zero may lie from the true one (law_stops)
 
 
 def _run_position(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -244,6 +266,16 @@ def rest_samples(prep: Prepared) -> np.ndarray:
     return np.flatnonzero((length >= STICK_RUN) & (dist >= STICK_MARGIN))
 
 
+def _dilate(intervals: np.ndarray, n: int) -> np.ndarray:
+    """The intervals of ``intervals`` widened by :data:`STICK_DILATION` on each side, (k,) of ``0..n-1``."""
+    touch = np.zeros(n, dtype=bool)
+    touch[intervals] = True
+    if STICK_DILATION:
+        width = 2 * STICK_DILATION + 1
+        touch = np.convolve(touch.astype(float), np.ones(width), mode="same") > 0.5
+    return np.flatnonzero(touch)
+
+
 def stuck_intervals(prep: Prepared) -> np.ndarray:
     """Intervals where the arm's friction is the reaction (static friction is set-valued).
 
@@ -254,11 +286,72 @@ def stuck_intervals(prep: Prepared) -> np.ndarray:
     n = prep.n
     rest = np.zeros(n + 1, dtype=bool)
     rest[rest_samples(prep)] = True
-    touch = rest[1:] | rest[:-1]
-    if STICK_DILATION:
-        width = 2 * STICK_DILATION + 1
-        touch = np.convolve(touch.astype(float), np.ones(width), mode="same") > 0.5
-    return np.flatnonzero(touch)
+    return _dilate(np.flatnonzero(rest[1:] | rest[:-1]), n)
+
+
+def holding_drive(ctx: EffectContext, beta: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """Per interval, the arm torque that would set the arm moving if its friction held it at rest, (n,) [N m].
+
+    With the arm held (``dtheta_arm = ddtheta_arm = 0``) the pendulum still moves freely:
+    its row of ``M(q) a + C(q, v) v + g(q) = tau + e`` (Acosta (2.20), the base parameters
+    ``beta``) gives ``ddtheta_pend = (e_pend - bias_pend) / M22``, and the arm's row the
+    torque ``h = M12 ddtheta_pend + bias_arm`` that holding it takes. The drive is
+    ``tau + e_arm - h``: the friction must supply ``-drive`` to hold the arm. ``other``: the
+    interval torques ``e`` (n, 2) of every effect but the arm's friction; the angles and
+    the pendulum's rate are the interval means of the smoothed ones.
+    """
+    prep = ctx.prepared
+    q = prep.interval_mean(prep.q)
+    v = prep.interval_mean(prep.v)
+    v[:, 0] = 0.0
+    idx = ctx.bp.index
+    M = ctx.regressor.mass(q)[..., idx] @ beta  # (n, 2, 2)
+    h = ctx.regressor.bias(q, v)[..., idx] @ beta  # (n, 2)
+    a_pend = (other[:, 1] - h[:, 1]) / M[:, 1, 1]
+    out: np.ndarray = prep.tau + other[:, 0] - (M[:, 0, 1] * a_pend + h[:, 0])
+    return out
+
+
+def law_stops(prep: Prepared, drive: np.ndarray, band: tuple[float, float]) -> np.ndarray:
+    """Intervals where a set-valued arm friction with breakaway levels ``band`` holds the arm: an event rule.
+
+    The arm's rate reaches zero where the smoothed rate (``v_slow``) changes sign; there the
+    law sticks iff the drive (:func:`holding_drive`) lies inside ``[-band[1], band[0]]``, and
+    stays stuck until the drive leaves it. A reversal whose drive is outside the band turns
+    without stopping. Returns the stuck intervals widened by :data:`STICK_DILATION`.
+    """
+    v = prep.interval_mean(prep.v_slow[:, 0])
+    inside = (drive <= band[0]) & (drive >= -band[1])
+    n = v.size
+    stuck = np.zeros(n, dtype=bool)
+    s = np.sign(v)
+    for k in np.flatnonzero(s[1:] * s[:-1] < 0) + 1:
+        lo, hi = max(int(k) - STOP_WINDOW, 0), min(int(k) + STOP_WINDOW + 1, n)
+        first = np.flatnonzero(inside[lo:hi])
+        if first.size == 0:
+            continue
+        j = lo + int(first[0])
+        while j < n and inside[j] and not stuck[j]:
+            stuck[j] = True
+            j += 1
+    return _dilate(np.flatnonzero(stuck), n)
+
+
+LAW_STOPS = "law_stops:"  # key prefix in EffectContext.cache: the stops an arm law predicts, per effect name
+
+
+def reaction_set(ctx: EffectContext, name: str) -> np.ndarray:
+    """The reaction intervals of arm-friction effect ``name``: the reading's rests and its law's stops.
+
+    :func:`stuck_intervals` united with the stops its fitted law predicts
+    (:func:`law_stops`, stored in ``ctx.cache`` by the selection's fixed point,
+    :func:`furuta_pin.identify.select.fit_effect`).
+    """
+    rests = stuck_intervals(ctx.prepared)
+    stops = ctx.cache.get(LAW_STOPS + name)
+    if stops is None:
+        return rests
+    return np.union1d(rests, np.asarray(stops))
 
 
 def arm_friction_law(fields: list[dict[str, object]]) -> CoulombViscous | LuGreParams | None:

@@ -20,17 +20,20 @@ fitted levels are the plant's ``tau_c`` (the round-trip test identifies a log si
 the set-valued law and finds them back).
 
 Sticking. While the arm sticks, the friction is set-valued: its torque is the reaction of
-``dtheta_arm = 0``, not a function of the measured velocity. In those intervals
-(:func:`.base.stuck_intervals`) the arm's torque is the reaction, on the training and the
-held-out segment alike (:meth:`furuta_pin.identify.fit.Fitter._rows`); the reaction is not
-a parameter of the effect.
+``dtheta_arm = 0``, not a function of the measured velocity. In those intervals the arm's
+torque is the reaction, on the training and the held-out segment alike
+(:meth:`furuta_pin.identify.fit.Fitter._rows`); the reaction is not a parameter of the
+effect. The intervals (:func:`.base.reaction_set`) are the reading's rests
+(:func:`.base.stuck_intervals`) and the stops the fitted levels themselves predict at the
+reversals (:func:`.base.law_stops`, the band ``[-tau_neg, tau_pos]``), found by the
+selection's fixed point (:func:`furuta_pin.identify.select.fit_effect`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, stuck_intervals
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, reaction_set
 from furuta_pin.model.friction import CoulombViscous
 
 __all__ = ["EFFECT", "EPS", "CoulombArm"]
@@ -46,6 +49,7 @@ class CoulombArm(Effect):
 
     name = "coulomb_arm"
     summary = "e_arm = -tau_c sgn(v) while sliding (tau_pos for v > 0, tau_neg for v < 0), set-valued at rest"
+    arm_level = True
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
         """Two columns: the law's sliding torque per unit (+) and (-) level, sign regularised by :data:`EPS`."""
@@ -57,7 +61,7 @@ class CoulombArm(Effect):
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
         """Where the arm sticks or crawls."""
-        return stuck_intervals(ctx.prepared)
+        return reaction_set(ctx, self.name)
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
         """``{"tau_pos", "tau_neg"}`` [N m]."""

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, stuck_intervals
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, reaction_set
 from furuta_pin.model.friction import LuGreParams
 
 __all__ = ["EFFECT", "LuGreArm", "bristle", "normalised_law"]
@@ -58,6 +58,7 @@ class LuGreArm(Effect):
 
     name = "lugre_arm"
     summary = "LuGre (Acosta (2.28)-(2.30)) on the arm, without the viscous term"
+    arm_level = True
     n_nonlinear = 3
 
     def candidates(self, ctx: EffectContext) -> list[dict[str, float]]:
@@ -116,7 +117,7 @@ class LuGreArm(Effect):
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
         """Where the arm sticks or crawls (see :mod:`.coulomb_arm`)."""
-        return stuck_intervals(ctx.prepared)
+        return reaction_set(ctx, self.name)
 
     def arm_friction(self, params: dict[str, float]) -> dict[str, object] | None:
         """The LuGre fields of the arm's one friction law (:func:`.base.compose_components`)."""
