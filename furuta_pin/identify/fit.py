@@ -41,8 +41,10 @@ floor (docs/identification.md, "Stuck intervals and the Coulomb fit").
 
 The directions projected out are those of the filtered impulses with a singular value
 above :data:`REACTION_RCOND` of the largest: every direction, so that a torque inside a
-rest leaves the fit unchanged to rounding. The filtered impulses of neighbouring
-intervals are nearly parallel (42 to 54 directions on an 8 s training segment), and a
+rest leaves the fit unchanged to rounding (at 1e-6 a torque of +-0.05 N m inside the rests
+moved the Coulomb levels by 5e-9 relative, and by 7e-8 with the law's stops added to the rests;
+at 1e-10 by 1e-12). The filtered impulses of neighbouring
+intervals are nearly parallel, and a
 direction removes the share of the filtered noise it carries, not one sample: the
 standard errors count the directions through ``tr(P K P)`` (:func:`_filtered_noise_cov`),
 with ``K`` the filtered error's covariance (:func:`noise_kernel`). The F-test keeps its
@@ -70,7 +72,7 @@ logger = logging.getLogger(__name__)
 
 Settings = dict[str, float]
 DESIGN_CACHE = 64  # [-] most recent effect designs and filtered rows kept
-REACTION_RCOND = 1e-6  # [-] filtered rest impulses: relative singular value of the directions projected out
+REACTION_RCOND = 1e-10  # [-] filtered rest impulses: relative singular value of the directions projected out
 UNFIXED_SCALE = 0.25  # [-] a wanted inertia scale at or below this: the log does not fix the scale
 
 

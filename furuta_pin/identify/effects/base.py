@@ -318,11 +318,18 @@ def law_stops(prep: Prepared, drive: np.ndarray, band: tuple[float, float]) -> n
     The arm's rate reaches zero where the smoothed rate (``v_slow``) changes sign; there the
     law sticks iff the drive (:func:`holding_drive`) lies inside ``[-band[1], band[0]]``, and
     stays stuck until the drive leaves it. A reversal whose drive is outside the band turns
-    without stopping. Returns the stuck intervals widened by :data:`STICK_DILATION`.
+    without stopping. Inside the reading's rests (:func:`stuck_intervals`) the arm is held by
+    assumption and the torque there is the free reaction, so a stop runs through them whatever
+    the drive: the stops depend on the command only outside the rests, and any torque inside
+    them leaves the whole reaction set, and so the fit, unchanged
+    (``tests/test_identify_effects.py::test_rest_reaction_is_free``). Returns the stuck
+    intervals widened by :data:`STICK_DILATION`.
     """
     v = prep.interval_mean(prep.v_slow[:, 0])
-    inside = (drive <= band[0]) & (drive >= -band[1])
     n = v.size
+    held = np.zeros(n, dtype=bool)
+    held[stuck_intervals(prep)] = True
+    inside = ((drive <= band[0]) & (drive >= -band[1])) | held
     stuck = np.zeros(n, dtype=bool)
     s = np.sign(v)
     for k in np.flatnonzero(s[1:] * s[:-1] < 0) + 1:
