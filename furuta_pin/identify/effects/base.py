@@ -317,8 +317,10 @@ def law_stops(prep: Prepared, drive: np.ndarray, band: tuple[float, float]) -> n
 
     The arm's rate reaches zero where the smoothed rate (``v_slow``) changes sign; there the
     law sticks iff the drive (:func:`holding_drive`) lies inside ``[-band[1], band[0]]``, and
-    stays stuck until the drive leaves it. A reversal whose drive is outside the band turns
-    without stopping. Inside the reading's rests (:func:`stuck_intervals`) the arm is held by
+    stays stuck until the drive leaves it or the arm's reading changes: a held arm keeps its
+    count, so a stop the reading contradicts ends there (without this, a candidate whose band
+    exceeds the drive everywhere would "stop" the whole log and its free reactions would absorb
+    every arm row). A reversal whose drive is outside the band turns without stopping. Inside the reading's rests (:func:`stuck_intervals`) the arm is held by
     assumption and the torque there is the free reaction, so a stop runs through them whatever
     the drive: the stops depend on the command only outside the rests, and any torque inside
     them leaves the whole reaction set, and so the fit, unchanged
@@ -329,7 +331,9 @@ def law_stops(prep: Prepared, drive: np.ndarray, band: tuple[float, float]) -> n
     n = v.size
     held = np.zeros(n, dtype=bool)
     held[stuck_intervals(prep)] = True
-    inside = ((drive <= band[0]) & (drive >= -band[1])) | held
+    reading = np.asarray(prep.log.theta_arm)
+    still = reading[1 : n + 1] == reading[:n]
+    inside = ((drive <= band[0]) & (drive >= -band[1]) & still) | held
     stuck = np.zeros(n, dtype=bool)
     s = np.sign(v)
     for k in np.flatnonzero(s[1:] * s[:-1] < 0) + 1:
