@@ -233,6 +233,41 @@ def _pair(
     return best
 
 
+def _simplest_law(
+    fitter: Fitter, best: Step, eligible: list[Step], pool: list[Effect], cfg: SelectionConfig
+) -> Step:
+    """The round's winner, or a simpler arm friction law that explains the held-out data as well.
+
+    The arm has one friction law (:attr:`Effect.arm_level`): when the best eligible
+    candidate is such a law and an eligible rival part of the arm's friction law
+    (:meth:`Effect.arm_friction`) has fewer parameters (the viscous term's one and Coulomb's
+    two levels against LuGre's levels and settings), the richer law is kept only if it is
+    significantly better than the simpler one on the held-out data: the F-test of
+    :func:`significance` of the richer fit against the simpler one, with the extra
+    parameters and the extra free rest reactions counted. Otherwise the simpler law is
+    taken (issue 12: no LuGre where Coulomb explains the data as well).
+    """
+    by_name = {e.name: e for e in pool}
+    effect = by_name[best.name]
+    if not effect.arm_level:
+        return best
+    n_best = _k(effect, best.fit)
+
+    def law(s: Step) -> bool:  # the candidate is (a part of) the arm's friction law
+        return by_name[s.name].arm_friction(s.fit.params[-1]) is not None
+
+    rivals = [s for s in eligible if s is not best and law(s) and _k(by_name[s.name], s.fit) < n_best]
+    for simpler in sorted(rivals, key=lambda s: (_k(by_name[s.name], s.fit), s.fit.rss_holdout)):
+        k = n_best - _k(by_name[simpler.name], simpler.fit)
+        f, p, gain = significance(fitter, simpler.fit, best.fit, k)
+        logger.info(
+            "  %s against the simpler %s: gain %6.3f  F %8.3g  p %.2g", best.name, simpler.name, gain, f, p
+        )
+        if not p < cfg.alpha:
+            return simpler
+    return best
+
+
 def _remaining(pool: list[Effect], current: FitResult) -> list[Effect]:
     """The candidates left once ``current``'s effects are in the model.
 
@@ -283,7 +318,7 @@ def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None
             pool = _remaining(pool, current)
             logger.info("added the pair %s + %s", first.name, second.name)
             continue
-        best = min(eligible, key=lambda s: s.fit.rss_holdout)
+        best = _simplest_law(fitter, min(eligible, key=lambda s: s.fit.rss_holdout), eligible, pool, cfg)
         out.improvements.append(current.combined_holdout() - best.fit.combined_holdout())
         current = best.fit
         pool = _remaining(pool, current)
