@@ -333,3 +333,36 @@ def test_law_stops_find_the_short_stops_the_reading_misses() -> None:
     assert true.size > 20
     assert np.setdiff1d(true, rests).size >= 3  # the reading's rests miss short stops here
     assert np.setdiff1d(true, both).size == 0
+
+
+HARD_SEEDS = (2, 5)  # the excitations with the fastest arm, where the reading's rests miss the most stops
+_SEEDED: dict[tuple[str, int], dict[str, object]] = {}
+
+
+def _run_seed(name: str, seed: int) -> dict[str, object]:
+    """The report of a case on the excitation of ``seed`` (no simulations)."""
+    if (name, seed) not in _SEEDED:
+        rig = get_rig("hernandez_guzman")
+        log = generate(SyntheticSpec(duration=12.0, effects=CASES[name], param_errors=ERRORS, seed=seed))
+        _SEEDED[name, seed] = to_dict(identify(log, load_model(rig), rig, IdentifyConfig(simulate=False)))
+    return _SEEDED[name, seed]
+
+
+@pytest.mark.parametrize(
+    ("name", "seed"),
+    [*((n, s) for n in ("coulomb_arm", "lugre_arm") for s in HARD_SEEDS), ("viscous_arm", 1)],
+)
+def test_friction_law_on_hard_excitations(name: str, seed: int) -> None:
+    """On the fastest excitations the arm's law is the planted one, and explains >= 95 % of its excess.
+
+    Reference: the planted effect and the clean twin's floor F on the same excitation. Before the
+    stops predicted by the law (docs/identification.md, "Seeds 2 and 5"), seed 5's LuGre log came
+    back as Coulomb (explained 0.913); LuGre is now kept only where it beats Coulomb by the held-out
+    F-test (select._simplest_law), so a Coulomb log must not come back as LuGre either; nor a
+    viscous one (seed 1's viscous log came back as a LuGre law with ``tau_s`` = 120 N m before the rule).
+    """
+    report = _run_seed(name, seed)
+    assert {e["name"] for e in report["effects"]} == EXPECTED[name]  # type: ignore[union-attr]
+    floor = _R(_run_seed("clean", seed)["error_after"])  # type: ignore[arg-type]
+    before, after = _R(report["error_before"]), _R(report["error_after"])  # type: ignore[arg-type]
+    assert before - after >= 0.95 * (before - floor)
