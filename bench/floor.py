@@ -11,7 +11,7 @@ of the equation (the metric), which no fit can go below.
 
 Rows (held-out ``R = hypot(rms_arm, rms_pend)`` of the filtered residual [N m]):
 
-* the tool (the readings dequantised below one count, ``RegressionConfig.dequantise``); the
+* the tool (the readings dequantised below one count, ``RegressionConfig.dequantise``, the default); the
   readings as recorded (``dequantise=False``, the tool before); the tool without the
   recording-end mask (``RegressionConfig(settle=False)``);
 * the same log with the simulator's exact angles (no quantisation) and with the exact
@@ -145,7 +145,7 @@ def floor_steps(seed: int, draws: int) -> dict[str, Any]:
     bp = base_parameters(model, reg)
     beta_t, misfit = represent(bp, model, truth_model)
     tau_rms = float(np.sqrt(np.mean(log.tau**2)))
-    base = RegressionConfig(dequantise=True)  # the reconstruction of step 6 (off in the tool by default)
+    base = RegressionConfig()  # the tool: the readings dequantised (step 6)
     exact = np.asarray(sim.x[:, :2])
     quant = np.column_stack((log.theta_arm, log.theta_pend))
     delta = 2.0 * np.pi / np.asarray(rig.counts_per_rev, dtype=float)

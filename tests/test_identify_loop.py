@@ -13,11 +13,15 @@ from furuta_pin import get_rig
 from furuta_pin.errors import DataError
 from furuta_pin.identify.__main__ import main
 from furuta_pin.identify.base_params import base_parameters
-from furuta_pin.identify.candidate import Expression, parse_candidate
-from furuta_pin.identify.data import write_log
+from furuta_pin.identify.candidate import CandidateEffect, Expression, parse_candidate
+from furuta_pin.identify.data import MeasuredLog, read_log, write_log
+from furuta_pin.identify.effects import Effect, EffectContext, registry
+from furuta_pin.identify.fit import Active, Fitter
 from furuta_pin.identify.momentum import MomentumRegressor
 from furuta_pin.identify.pipeline import IdentifyConfig, identify
+from furuta_pin.identify.regression import RegressionConfig
 from furuta_pin.identify.saved_model import load_saved_model, pseudo_inertia
+from furuta_pin.identify.segments import prepare_segments
 from furuta_pin.identify.synthetic import SyntheticSpec, generate
 from furuta_pin.model.dynamics import FurutaModel
 
@@ -42,6 +46,25 @@ def saved(logs: tuple[Path, Path], tmp_path_factory: pytest.TempPathFactory) -> 
     folder, report = d / "m", d / "r.json"
     assert main([str(logs[0]), "--save-model", str(folder), "--report", str(report)]) == 0
     return folder, json.loads(report.read_text())
+
+
+def _truth_holdout(log: MeasuredLog, planted: list[tuple[Effect, np.ndarray]]) -> float:
+    """The log's own floor: the held-out arm residual of the *true* model, nothing fitted [N m].
+
+    The logs of this file are of the URDF's own rig (no parameter errors), so the truth is the URDF with the
+    planted torques at their planted coefficients, evaluated through the tool's regression
+    (``Fitter.evaluate``, the same code as ``--validate``). What remains is the log's quantisation noise
+    through the filter: no model can be expected below it on that log.
+    """
+    model = FurutaModel.from_rig(get_rig("hernandez_guzman"))
+    regressor = MomentumRegressor(model)
+    bp = base_parameters(model, regressor)
+    prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)
+    ctx = EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])
+    fit = Fitter(ctx, refit_inertia=False).evaluate(
+        [Active(e, {}) for e, _ in planted], [c for _, c in planted]
+    )
+    return float(fit.rmse_holdout()[0])
 
 
 def _error_line(capsys: pytest.CaptureFixture[str], argv: list[str]) -> str:
@@ -116,12 +139,15 @@ def test_sim_runs_the_saved_model(
 def test_validate_on_second_log(
     saved: tuple[Path, dict], logs: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """``--validate`` fits nothing; on a second log its arm error is within 10 % of a fresh fit's on that log.
+    """``--validate`` fits nothing; on a second log its arm error is within 10 % of that log's own floor.
 
-    The reference is the second log's own ``error_after`` (the best the model class does there), not the
-    first log's: at these lengths the held-out floor itself differs from log to log (1.18e-5 to 2.54e-5
-    N m over seeds 3-7 for the same 8 s plant, about 10 independent held-out samples), so no model could
-    be within 10 % of another log's floor. The saved model must also be no worse than the URDF as given.
+    The reference is the second log's floor, the true model's held-out error on it (:func:`_truth_holdout`),
+    not the first log's: at these lengths the held-out floor itself differs from log to log (1.18e-5 to
+    2.54e-5 N m over seeds 3-7 for the same 8 s plant, about 10 independent held-out samples), so no model
+    could be within 10 % of another log's floor. Nor is it the second log's fresh fit: a fit may select a
+    friction effect whose rest projection removes held-out directions and goes below the floor (with the
+    readings dequantised, seed 4's fit is LuGre at 0.89 times the truth). The saved model must also be no
+    worse than the URDF as given.
     """
     report = tmp_path / "v.json"
     assert (
@@ -135,8 +161,8 @@ def test_validate_on_second_log(
     assert main([str(logs[1]), "--report", str(fresh_report), "--no-sim"]) == 0
     capsys.readouterr()
     fresh = json.loads(fresh_report.read_text())
-    best = fresh["error_after"]["torque_rmse_arm"]
-    assert abs(v["error_before"]["torque_rmse_arm"] - best) <= 0.1 * best
+    floor = _truth_holdout(read_log(logs[1]), [(registry()["viscous_arm"], np.array([VISCOUS_B]))])
+    assert abs(v["error_before"]["torque_rmse_arm"] - floor) <= 0.1 * floor
     assert v["error_before"]["torque_rmse_arm"] < fresh["error_before"]["torque_rmse_arm"]
 
 
@@ -176,25 +202,31 @@ OUTSIDE = (
 )
 
 
-@pytest.fixture(scope="module")
-def clean_floor() -> float:
-    """The held-out arm residual after identification of the clean log of the excitation seed 3 [N m]."""
-    rig = get_rig("hernandez_guzman")
-    log = generate(SyntheticSpec(duration=LOG_SECONDS, seed=3))
-    return identify(log, FurutaModel.from_rig(rig), rig, IdentifyConfig(simulate=False)).final.rmse_holdout()[
-        0
-    ]
+def _planted(text: str) -> tuple[Effect, np.ndarray]:
+    """An ``OUTSIDE`` torque ``"arm: C*EXPR"`` as the candidate effect of ``EXPR`` at its planted coefficients.
+
+    A harmonic ``C*sin(k theta + phi)`` is the candidate's sine-cosine pair ``C (cos phi, sin phi)``.
+    """
+    joint, body = text.split(":")
+    coef, expr = body.strip().split("*", 1)
+    effect = CandidateEffect(f"{joint}: {expr}")
+    c = float(coef)
+    if effect.harmonic is None:
+        return effect, np.array([c])
+    phase = float(expr.split("+")[1].rstrip(")"))
+    return effect, c * np.array([math.cos(phase), math.sin(phase)])
 
 
 @pytest.mark.parametrize(("planted", "family", "term"), OUTSIDE)
-def test_outside_effect_traced_and_explained(
-    planted: str, family: str, term: str, clean_floor: float
-) -> None:
+def test_outside_effect_traced_and_explained(planted: str, family: str, term: str) -> None:
     """A torque outside the library is flagged, traced to its family, and explained by its --candidate.
 
     Cogging with 24 periods/turn, a quadratic drag and a slow drift: the traced coefficient is the planted
     one within 10 %, and the traced expression as --candidate takes the held-out arm residual to within 2x
-    the clean floor of the same excitation.
+    the log's own floor, the true model's (the URDF with the planted torque, :func:`_truth_holdout`).
+    The floor is this log's, not the clean twin's: the torque moves the arm through other quantisation
+    cells, and the truth itself leaves 0.47 to 4.3 times the clean twin's floor on the drag log over 8
+    excitation seeds and 6 quantisation draws each (2.31 on this one, with the readings dequantised).
     """
     rig = get_rig("hernandez_guzman")
     cfg = IdentifyConfig(simulate=False)
@@ -211,7 +243,7 @@ def test_outside_effect_traced_and_explained(
     )
     assert [a.effect.name for a in again.final.active] == [f"candidate[{best.candidate}]"]
     assert not again.unexplained
-    assert again.final.rmse_holdout()[0] <= 2.0 * clean_floor
+    assert again.final.rmse_holdout()[0] <= 2.0 * _truth_holdout(log, [_planted(planted)])
 
 
 def test_clean_log_traces_nothing() -> None:

@@ -12,8 +12,8 @@ that is linear in the parameters.
 Method (the *filtered momentum* form, Gautier's filtered dynamic model, with the
 exact zero-order hold of the input):
 
-1. Optionally (``RegressionConfig.dequantise``, off by default) reconstruct the angles below one encoder count (:mod:`furuta_pin.identify.dequantise`:
-   the posterior mean of a smooth motion inside each reading's count cell), smooth them with
+1. Reconstruct the angles below one encoder count (``RegressionConfig.dequantise``, on by
+   default; :mod:`furuta_pin.identify.dequantise`: the posterior mean of a smooth motion inside each reading's count cell), smooth them with
    a zero-phase Butterworth low-pass (``smooth_cutoff``) and take the rates with a 5-point
    central difference of the smoothed angles.
 2. Integrate the Euler-Lagrange equations ``dp/dt = tau + dL/dq`` (see
@@ -40,7 +40,7 @@ The torque residual (N m, per joint) is
 the filtered measured torque (``tau_pend = 0``) minus the filtered torque the
 model needs along the measured motion. ``torque_rmse_*`` is its RMS on the
 held-out segment. On a clean simulated log at 1600/4000 counts per revolution
-and 200 Hz the floor with ``dequantise=True`` is 0.07 to 0.10 % of the RMS commanded torque over excitation
+and 200 Hz the floor is 0.07 to 0.10 % of the RMS commanded torque over excitation
 seeds 0 to 5 (0.08 to 0.18 % on the readings as recorded), nearly all of it the arm
 encoder's quantisation that the reconstruction leaves (docs/identification.md, "The clean
 floor, step by step").
@@ -90,7 +90,7 @@ class RegressionConfig:
         dequantise: reconstruct each angle below one count before smoothing, where its readings
             lie on an encoder's lattice (:func:`furuta_pin.identify.dequantise.dequantise`);
             False smooths the readings as recorded (the earlier form, kept so that
-            ``bench/floor.py`` can measure it).
+            ``bench/floor.py`` can measure it). Readings on no lattice are used as recorded.
         snap: the reconstruction's prior scale of each joint's fourth difference per ``ts^4``
             (arm, pendulum) [rad/s^4]; chosen on the clean logs of seeds 0 to 5 (docs/identification.md,
             "The clean floor, step by step").
@@ -105,7 +105,7 @@ class RegressionConfig:
     holdout: float = 0.3  # [-]
     integrated: bool = True
     settle: bool = True
-    dequantise: bool = False
+    dequantise: bool = True
     snap: tuple[float, float] = (3.6e4, 1.45e4)  # [rad/s^4]
 
     def __post_init__(self) -> None:
