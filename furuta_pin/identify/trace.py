@@ -23,7 +23,10 @@ never on the held-out one):
 
 The sparse regression is orthogonal matching pursuit over *groups* (a sine and
 cosine pair is one group), at most :data:`MAX_TERMS` groups per family, stopping
-when a group lowers the training RSS by less than :data:`MIN_STEP`. Why a
+when a group lowers the training RSS by less than :data:`MIN_STEP`, fails its F-test, or
+does not lower the held-out RSS (fitted on the training rows: the greedy step is chosen on
+the training segment, and a term that only fits it is dropped, as the reference method of
+issue 18 selects forward on held-out data). Why a
 hand-written OMP and not pysindy or sysidentpy: the columns must pass through the
 regression's own interval mean and zero-phase filter (:meth:`.regression.Prepared.filtered`),
 on the training segment, and be scored on the held-out one; both packages build
@@ -246,6 +249,21 @@ def _omp(
     return chosen, coef[: coef.size - nf] if nf else coef, rss
 
 
+def _holdout_rss(
+    pool: list[tuple[_Group, np.ndarray, np.ndarray]],
+    idx: list[int],
+    y: np.ndarray,
+    yh: np.ndarray,
+    ft: np.ndarray | None,
+    fh: np.ndarray | None,
+) -> float:
+    """Held-out RSS of the groups ``idx`` (and the free columns) fitted jointly on the training rows."""
+    At = np.hstack([pool[i][1] for i in idx] + ([] if ft is None else [ft]))
+    Ah = np.hstack([pool[i][2] for i in idx] + ([] if fh is None else [fh]))
+    r = yh - Ah @ _lstsq(At, y)
+    return float(r @ r)
+
+
 @dataclass(frozen=True)
 class _Term:
     """One described term: its text, coefficient (amplitude), phase and their standard errors."""
@@ -360,6 +378,12 @@ def trace(
             chosen, coef, _ = _omp(pool, y, ft, n_eff)
             if not chosen or (family == "cross" and pool[chosen[0]][0].family != "cross"):
                 continue
+            while len(chosen) > 1 and _holdout_rss(pool, chosen, y, yh, ft, fh) >= _holdout_rss(
+                pool, chosen[:-1], y, yh, ft, fh
+            ):
+                chosen = chosen[:-1]  # a further group must also lower the held-out residual
+                coef = _lstsq(np.hstack([pool[i][1] for i in chosen] + ([] if ft is None else [ft])), y)
+                coef = coef[: sum(pool[i][1].shape[1] for i in chosen)]
             Ah = np.hstack([pool[i][2] for i in chosen])
             At = np.hstack([pool[i][1] for i in chosen])
             rh = yh - Ah @ coef
