@@ -175,3 +175,29 @@ def test_share_p_value_is_the_correlation_t_test(share: float, n: float) -> None
     t = math.sqrt(share) * math.sqrt(n - 1) / math.sqrt(1 - share)
     assert _share_p_value(share, 1, n) == pytest.approx(2 * stats.t.sf(t, n - 1), rel=1e-9)
     assert _share_p_value(0.0, 1, n) == 1.0 and _share_p_value(1.0, 1, n) == 0.0
+
+
+def test_a_further_term_must_lower_the_held_out_residual() -> None:
+    """A traced term that fits only the training segment is dropped: the drag is traced as its law alone.
+
+    Reference: the planted torque ``-2e-3 w |w|`` (w the arm's rate) on the table's seed-2 excitation,
+    the URDF off by the standard errors, readings dequantised. Before the held-out check the greedy second
+    term, a Stribeck bump ``tanh(w/0.02) exp(-(w/0.05)^2)`` that passed the training F-test, was
+    appended with a fixed ratio, and the traced ``--candidate`` left 38.8 times the clean floor. The traced
+    coefficient must be the planted one within :data:`Z` standard errors and 10 %.
+    """
+    from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS
+
+    rig = get_rig("hernandez_guzman")
+    spec = SyntheticSpec(
+        duration=12.0,
+        seed=2,
+        param_errors=STANDARD_PARAM_ERRORS,
+        outside=("arm: -2e-3*dtheta_arm*abs(dtheta_arm)",),
+    )
+    ident = identify(generate(spec), FurutaModel.from_rig(rig), rig, IdentifyConfig(simulate=False))
+    best = ident.traced[0]
+    assert (best.joint, best.family) == ("arm", "rate")
+    assert best.terms == ("dtheta_arm*abs(dtheta_arm)",)
+    assert abs(best.coefficients[0] + 2e-3) <= Z * best.stderr[0]
+    assert best.coefficients[0] == pytest.approx(-2e-3, rel=0.1)

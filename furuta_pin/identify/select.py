@@ -242,10 +242,14 @@ def _simplest_law(
     candidate is such a law and an eligible rival part of the arm's friction law
     (:meth:`Effect.arm_friction`) has fewer parameters (the viscous term's one and Coulomb's
     two levels against LuGre's levels and settings), the richer law is kept only if it is
-    significantly better than the simpler one on the held-out data: the F-test of
-    :func:`significance` of the richer fit against the simpler one, with the extra
-    parameters and the extra free rest reactions counted. Otherwise the simpler law is
-    taken (issue 12: no LuGre where Coulomb explains the data as well).
+    significantly better than the simpler one on the held-out data. Against the viscous
+    term: the F-test of :func:`significance` of the richer fit against the simpler one,
+    with the extra parameters and the extra free rest reactions counted. Against Coulomb,
+    whose stops are free reactions too: the held-out RSS must fall by ``min_gain``. There
+    the F-test cannot decide: the reactions of both laws leave it a few degrees of
+    freedom (LuGre logs of seeds 3 and 4 of ``bench/identify.py --table``: held-out RSS
+    74 % and 67 % below Coulomb's, p 0.0057 and 0.2). Otherwise the simpler law is taken
+    (issue 12: no LuGre where Coulomb plus viscous explains the data as well).
     """
     by_name = {e.name: e for e in pool}
     effect = by_name[best.name]
@@ -263,7 +267,12 @@ def _simplest_law(
         logger.info(
             "  %s against the simpler %s: gain %6.3f  F %8.3g  p %.2g", best.name, simpler.name, gain, f, p
         )
-        if not p < cfg.alpha:
+        if by_name[simpler.name].arm_level:
+            # both laws have free reactions at their stops, which take nearly every independent
+            # held-out sample (the F-test's dof fall to a few): the practical threshold decides
+            if gain < cfg.min_gain:
+                return simpler
+        elif not p < cfg.alpha:
             return simpler
     return best
 
