@@ -43,7 +43,11 @@ The directions projected out are those of the filtered impulses with a singular 
 above :data:`REACTION_RCOND` of the largest: every direction, so that a torque inside a
 rest leaves the fit unchanged to rounding (at 1e-6 a torque of +-0.05 N m inside the rests
 moved the Coulomb levels by 5e-9 relative, and by 7e-8 with the law's stops added to the rests;
-at 1e-10 by 1e-12). The filtered impulses of neighbouring
+at 1e-8 and 1e-10 within the test's 1e-8). The choice trades that invariance against the
+information the nearly dependent directions hold: on the armature round trip
+(``tests/test_identify_roundtrip.py::test_armature_comes_back``, 12 s) the standard error of
+``b_emf`` is 22.4 / 24.4 / 25.6 % of it at 1e-6 / 1e-8 / 1e-10 (the test asks < 25 %).
+The filtered impulses of neighbouring
 intervals are nearly parallel, and a
 direction removes the share of the filtered noise it carries, not one sample: the
 standard errors count the directions through ``tr(P K P)`` (:func:`_filtered_noise_cov`),
@@ -72,7 +76,7 @@ logger = logging.getLogger(__name__)
 
 Settings = dict[str, float]
 DESIGN_CACHE = 64  # [-] most recent effect designs and filtered rows kept
-REACTION_RCOND = 1e-10  # [-] filtered rest impulses: relative singular value of the directions projected out
+REACTION_RCOND = 1e-8  # [-] filtered rest impulses: relative singular value of the directions projected out
 UNFIXED_SCALE = 0.25  # [-] a wanted inertia scale at or below this: the log does not fix the scale
 
 
