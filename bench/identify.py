@@ -366,13 +366,10 @@ def oracle_floor(name: str, seed: int, start: tuple[float, float] = (0.0, 0.0)) 
     import numpy as np
 
     from furuta_pin import load_model
-    from furuta_pin.identify.base_params import base_parameters
     from furuta_pin.identify.candidate import CandidateEffect
-    from furuta_pin.identify.effects import EffectContext, registry
+    from furuta_pin.identify.effects import registry
     from furuta_pin.identify.fit import Active, Fitter
-    from furuta_pin.identify.momentum import MomentumRegressor
-    from furuta_pin.identify.regression import RegressionConfig
-    from furuta_pin.identify.segments import prepare_segments
+    from furuta_pin.identify.pipeline import effect_context
     from furuta_pin.identify.simulate import tilt_gravity
     from furuta_pin.identify.synthetic import RIPPLE_PHASE, SyntheticSpec, true_rig
     from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS as ERRORS
@@ -392,10 +389,7 @@ def oracle_floor(name: str, seed: int, start: tuple[float, float] = (0.0, 0.0)) 
         model.data = model.pin_model.createData()
     if "pendulum_offset" in planted:
         log = dataclasses.replace(log, theta_pend=log.theta_pend - planted.pop("pendulum_offset")["offset"])
-    regressor = MomentumRegressor(model)
-    bp = base_parameters(model, regressor)
-    prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)
-    ctx = EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])
+    ctx = effect_context(log, model)
     active: list[Any] = []
     coeffs: list[Any] = []
     if name == "ripple":

@@ -49,19 +49,26 @@ CASES: dict[str, dict[str, dict[str, float]]] = {
 EXPECTED = {name: set(effects) for name, effects in CASES.items()}
 RIPPLE = (0.004, 6)  # [N m], periods per revolution: outside the library
 
-_CACHE: dict[str, dict[str, object]] = {}
+_CACHE: dict[tuple[str, int, bool], dict[str, object]] = {}
 
 
-def _run(name: str) -> dict[str, object]:
-    """The report of a case; ``ripple`` adds the out-of-library ripple, ``exact_urdf`` is the clean log of the URDF's rig."""
-    if name not in _CACHE:
+def _run(name: str, seed: int = 0, simulate: bool = True) -> dict[str, object]:
+    """The report of a case on the excitation of ``seed``.
+
+    ``ripple`` adds the out-of-library ripple, ``exact_urdf`` is the clean log of the URDF's rig;
+    ``simulate=False`` skips the open-loop simulations.
+    """
+    key = (name, seed, simulate)
+    if key not in _CACHE:
         rig = get_rig("hernandez_guzman")
         ripple = RIPPLE if name == "ripple" else None
         effects = {} if name in ("ripple", "exact_urdf") else CASES[name]
         errors = {} if name == "exact_urdf" else ERRORS
-        log = generate(SyntheticSpec(duration=12.0, effects=effects, param_errors=errors, ripple=ripple))
-        _CACHE[name] = to_dict(identify(log, load_model(rig), rig))
-    return _CACHE[name]
+        spec = SyntheticSpec(duration=12.0, effects=effects, param_errors=errors, ripple=ripple, seed=seed)
+        _CACHE[key] = to_dict(
+            identify(generate(spec), load_model(rig), rig, IdentifyConfig(simulate=simulate))
+        )
+    return _CACHE[key]
 
 
 def _R(err: dict[str, float]) -> float:
@@ -256,16 +263,9 @@ def test_rest_reaction_is_free() -> None:
 
 def _context(log: object, model: object) -> object:
     """The effect context of ``log`` for ``model``, as :func:`identify` builds it."""
-    from furuta_pin.identify.base_params import base_parameters
-    from furuta_pin.identify.effects import EffectContext
-    from furuta_pin.identify.momentum import MomentumRegressor
-    from furuta_pin.identify.regression import RegressionConfig
-    from furuta_pin.identify.segments import prepare_segments
+    from furuta_pin.identify.pipeline import effect_context
 
-    regressor = MomentumRegressor(model)  # type: ignore[arg-type]
-    bp = base_parameters(model, regressor)  # type: ignore[arg-type]
-    prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)  # type: ignore[arg-type]
-    return EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])  # type: ignore[arg-type]
+    return effect_context(log, model)  # type: ignore[arg-type]
 
 
 def test_holding_drive_matches_pinocchio_rnea() -> None:
@@ -336,16 +336,6 @@ def test_law_stops_find_the_short_stops_the_reading_misses() -> None:
 
 
 HARD_SEEDS = (2, 5)  # the excitations with the fastest arm, where the reading's rests miss the most stops
-_SEEDED: dict[tuple[str, int], dict[str, object]] = {}
-
-
-def _run_seed(name: str, seed: int) -> dict[str, object]:
-    """The report of a case on the excitation of ``seed`` (no simulations)."""
-    if (name, seed) not in _SEEDED:
-        rig = get_rig("hernandez_guzman")
-        log = generate(SyntheticSpec(duration=12.0, effects=CASES[name], param_errors=ERRORS, seed=seed))
-        _SEEDED[name, seed] = to_dict(identify(log, load_model(rig), rig, IdentifyConfig(simulate=False)))
-    return _SEEDED[name, seed]
 
 
 @pytest.mark.parametrize(
@@ -357,12 +347,13 @@ def test_friction_law_on_hard_excitations(name: str, seed: int) -> None:
 
     Reference: the planted effect and the clean twin's floor F on the same excitation. Before the
     stops predicted by the law (docs/identification.md, "Seeds 2 and 5"), seed 5's LuGre log came
-    back as Coulomb (explained 0.913); LuGre is now kept only where it beats Coulomb by the held-out
-    F-test (select._simplest_law), so a Coulomb log must not come back as LuGre either; nor a
-    viscous one (seed 1's viscous log came back as a LuGre law with ``tau_s`` = 120 N m before the rule).
+    back as Coulomb (explained 0.913); LuGre is now kept only where it beats the viscous term by the
+    held-out F-test and Coulomb by 5 % of the held-out RSS (select._simplest_law), so a Coulomb log
+    must not come back as LuGre either; nor a viscous one (seed 1's viscous log came back as a LuGre
+    law with ``tau_s`` = 120 N m before the rule).
     """
-    report = _run_seed(name, seed)
+    report = _run(name, seed, simulate=False)
     assert {e["name"] for e in report["effects"]} == EXPECTED[name]  # type: ignore[union-attr]
-    floor = _R(_run_seed("clean", seed)["error_after"])  # type: ignore[arg-type]
+    floor = _R(_run("clean", seed, simulate=False)["error_after"])  # type: ignore[arg-type]
     before, after = _R(report["error_before"]), _R(report["error_after"])  # type: ignore[arg-type]
     assert before - after >= 0.95 * (before - floor)

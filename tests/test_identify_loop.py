@@ -15,13 +15,11 @@ from furuta_pin.identify.__main__ import main
 from furuta_pin.identify.base_params import base_parameters
 from furuta_pin.identify.candidate import CandidateEffect, Expression, parse_candidate
 from furuta_pin.identify.data import MeasuredLog, read_log, write_log
-from furuta_pin.identify.effects import Effect, EffectContext, registry
+from furuta_pin.identify.effects import Effect, registry
 from furuta_pin.identify.fit import Active, Fitter
 from furuta_pin.identify.momentum import MomentumRegressor
-from furuta_pin.identify.pipeline import IdentifyConfig, identify
-from furuta_pin.identify.regression import RegressionConfig
+from furuta_pin.identify.pipeline import IdentifyConfig, effect_context, identify
 from furuta_pin.identify.saved_model import load_saved_model, pseudo_inertia
-from furuta_pin.identify.segments import prepare_segments
 from furuta_pin.identify.synthetic import SyntheticSpec, generate
 from furuta_pin.model.dynamics import FurutaModel
 
@@ -56,11 +54,7 @@ def _truth_holdout(log: MeasuredLog, planted: list[tuple[Effect, np.ndarray]]) -
     (``Fitter.evaluate``, the same code as ``--validate``). What remains is the log's quantisation noise
     through the filter: no model can be expected below it on that log.
     """
-    model = FurutaModel.from_rig(get_rig("hernandez_guzman"))
-    regressor = MomentumRegressor(model)
-    bp = base_parameters(model, regressor)
-    prep = prepare_segments(log, regressor, RegressionConfig(), bp.nb)
-    ctx = EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])
+    ctx = effect_context(log, FurutaModel.from_rig(get_rig("hernandez_guzman")))
     fit = Fitter(ctx, refit_inertia=False).evaluate(
         [Active(e, {}) for e, _ in planted], [c for _, c in planted]
     )

@@ -30,7 +30,7 @@ from furuta_pin.identify.trace import Traced, trace
 from furuta_pin.identify.uncertainty import standard_errors
 from furuta_pin.model.dynamics import FurutaModel
 
-__all__ = ["IdentifyConfig", "Identification", "Validation", "identify", "validate"]
+__all__ = ["IdentifyConfig", "Identification", "Validation", "effect_context", "identify", "validate"]
 
 logger = logging.getLogger(__name__)
 
@@ -193,6 +193,20 @@ def _identifiability(
     return out
 
 
+def effect_context(
+    log: MeasuredLog, model: FurutaModel, rig: Rig | None = None, regression: RegressionConfig | None = None
+) -> EffectContext:
+    """The effect context of ``log`` for ``model``: its base parameters and prepared segments.
+
+    What :func:`identify` and :func:`validate` fit in (docs/identification.md, steps 1-3);
+    ``regression`` defaults to :class:`.regression.RegressionConfig`'s defaults.
+    """
+    regressor = MomentumRegressor(model)
+    bp = base_parameters(model, regressor)
+    prep = prepare_segments(log, regressor, regression or RegressionConfig(), bp.nb)
+    return EffectContext(prep, bp, regressor, model, rig, prep.phi[:, :, bp.index])
+
+
 def identify(
     log: MeasuredLog, model: FurutaModel, rig: Rig | None = None, config: IdentifyConfig | None = None
 ) -> Identification:
@@ -204,10 +218,8 @@ def identify(
     """
     cfg = config or IdentifyConfig()
     check_against_model(log, model)
-    regressor = MomentumRegressor(model)
-    bp = base_parameters(model, regressor)
-    prep = prepare_segments(log, regressor, cfg.regression, bp.nb)
-    ctx = EffectContext(prep, bp, regressor, model, rig, prep.phi[:, :, bp.index])
+    ctx = effect_context(log, model, rig, cfg.regression)
+    bp, prep = ctx.bp, ctx.prepared
     fitter = Fitter(ctx, scale_tolerance=cfg.scale_tolerance)
     fixed = Fitter(ctx, refit_inertia=False)
     nominal = fixed.fit([])
@@ -289,10 +301,8 @@ def validate(log: MeasuredLog, saved: SavedModel, config: IdentifyConfig | None 
     cfg = config or IdentifyConfig()
     model = saved.model
     check_against_model(log, model)
-    regressor = MomentumRegressor(model)
-    bp = base_parameters(model, regressor)
-    prep = prepare_segments(log, regressor, cfg.regression, bp.nb)
-    ctx = EffectContext(prep, bp, regressor, model, None, prep.phi[:, :, bp.index])
+    ctx = effect_context(log, model, None, cfg.regression)
+    bp, prep = ctx.bp, ctx.prepared
     fixed = Fitter(ctx, refit_inertia=False)
     active = [e.active() for e in saved.effects]
     fit = fixed.evaluate(active, [e.coeffs for e in saved.effects])
