@@ -249,6 +249,13 @@ def _omp(
     return chosen, coef[: coef.size - nf] if nf else coef, rss
 
 
+def _joint_fit(
+    pool: list[tuple[_Group, np.ndarray, np.ndarray]], idx: list[int], y: np.ndarray, ft: np.ndarray | None
+) -> np.ndarray:
+    """Coefficients of the groups ``idx`` and then the free columns, fitted jointly on the training rows."""
+    return _lstsq(np.hstack([pool[i][1] for i in idx] + ([] if ft is None else [ft])), y)
+
+
 def _holdout_rss(
     pool: list[tuple[_Group, np.ndarray, np.ndarray]],
     idx: list[int],
@@ -258,9 +265,8 @@ def _holdout_rss(
     fh: np.ndarray | None,
 ) -> float:
     """Held-out RSS of the groups ``idx`` (and the free columns) fitted jointly on the training rows."""
-    At = np.hstack([pool[i][1] for i in idx] + ([] if ft is None else [ft]))
     Ah = np.hstack([pool[i][2] for i in idx] + ([] if fh is None else [fh]))
-    r = yh - Ah @ _lstsq(At, y)
+    r = yh - Ah @ _joint_fit(pool, idx, y, ft)
     return float(r @ r)
 
 
@@ -382,8 +388,7 @@ def trace(
                 pool, chosen[:-1], y, yh, ft, fh
             ):
                 chosen = chosen[:-1]  # a further group must also lower the held-out residual
-                coef = _lstsq(np.hstack([pool[i][1] for i in chosen] + ([] if ft is None else [ft])), y)
-                coef = coef[: sum(pool[i][1].shape[1] for i in chosen)]
+                coef = _joint_fit(pool, chosen, y, ft)[: sum(pool[i][1].shape[1] for i in chosen)]
             Ah = np.hstack([pool[i][2] for i in chosen])
             At = np.hstack([pool[i][1] for i in chosen])
             rh = yh - Ah @ coef
