@@ -348,6 +348,23 @@ def law_stops(prep: Prepared, drive: np.ndarray, band: tuple[float, float]) -> n
     return _dilate(np.flatnonzero(stuck), n)
 
 
+def reversal_intervals(prep: Prepared) -> np.ndarray:
+    """The intervals in which the arm's smoothed rate changes sign: where a Coulomb law flips, (k,) of ``0..n-1``.
+
+    Inside such an interval the sliding torque ``-tau_c sgn(v)`` changes sign at an instant
+    the measurement does not fix: the zero of the rate of the dequantised, smoothed angles
+    (``prep.v``) lies 1.6 to 2.2 ms from the plant's true reversal in the median on the
+    Coulomb logs of seeds 0, 2 and 5 (late by 1.9 to 2.5 ms on average: the smoother is
+    symmetric and the turn is not, friction changes the acceleration there), a large share
+    of the 5 ms interval. The interval's mean friction is therefore any value in the band,
+    a reaction like a stop's (docs/identification.md, "The interval of each reversal").
+    Not widened: the zero's error is below one interval.
+    """
+    v = prep.v[:, 0]
+    flips: np.ndarray = np.flatnonzero(v[1:] * v[:-1] < 0.0)  # interval k holds samples k and k + 1
+    return flips
+
+
 LAW_STOPS = "law_stops:"  # key prefix in EffectContext.cache: the stops an arm law predicts, per effect name
 
 

@@ -11,7 +11,10 @@ the breakaway level. In simulation the effect *is* that component, merged with
 Regression column. The two columns are that law's sliding branch,
 ``CoulombViscous(tau_c=(1, 0)).torque(v, eps)`` and ``CoulombViscous(tau_c=(0, 1)).torque(v, eps)``
 (negated), evaluated with the regularised sign of
-:func:`furuta_pin.model.friction.sliding_sign`, ``tanh(v / eps)`` with :data:`EPS` = 0.02 rad/s.
+:func:`furuta_pin.model.friction.sliding_sign`, ``tanh(v / eps)`` with :data:`EPS` = 0.02 rad/s,
+on the rate of the dequantised, smoothed angles (``Prepared.v``, the rate the rigid-body
+columns use): its zero lies closer to the true reversal than that of the readings' rate
+smoothed at ``friction_cutoff`` (median 1.6 to 2.2 ms against 2.2 to 4.6 ms, seeds 0, 2, 5).
 The regularisation is for the fit's numerics only: the velocity is measured from
 quantised angles and is uncertain to a few hundredths of a rad/s near a reversal, where
 ``sgn`` of the measurement would flip the column on noise. Outside ``|v| < 2 eps`` the
@@ -26,14 +29,16 @@ torque is the reaction, on the training and the held-out segment alike
 effect. The intervals (:func:`.base.reaction_set`) are the reading's rests
 (:func:`.base.stuck_intervals`) and the stops the fitted levels themselves predict at the
 reversals (:func:`.base.law_stops`, the band ``[-tau_neg, tau_pos]``), found by the
-selection's fixed point (:func:`furuta_pin.identify.select.fit_effect`).
+selection's fixed point (:func:`furuta_pin.identify.select.fit_effect`), and the interval of
+each reversal (:func:`.base.reversal_intervals`): the sign flips somewhere inside it, at an
+instant the measurement fixes only to a few ms, so its mean friction is set-valued too.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, reaction_set
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, reaction_set, reversal_intervals
 from furuta_pin.model.friction import CoulombViscous
 
 __all__ = ["EFFECT", "EPS", "CoulombArm"]
@@ -53,15 +58,15 @@ class CoulombArm(Effect):
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
         """Two columns: the law's sliding torque per unit (+) and (-) level, sign regularised by :data:`EPS`."""
-        v = ctx.prepared.v_slow[:, 0]
+        v = ctx.prepared.v[:, 0]
         m = ctx.prepared.interval_mean
         pos = ctx.arm(-m(np.asarray(_UNIT_POS.torque(v, EPS))))
         neg = ctx.arm(-m(np.asarray(_UNIT_NEG.torque(v, EPS))))
         return Design.linear([pos, neg], ("tau_pos", "tau_neg"), lower=[0.0, 0.0])
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
-        """Where the arm sticks or crawls."""
-        return reaction_set(ctx, self.name)
+        """Where the arm sticks or crawls, and the interval of each reversal."""
+        return np.union1d(reaction_set(ctx, self.name), reversal_intervals(ctx.prepared))
 
     def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
         """``{"tau_pos", "tau_neg"}`` [N m]."""
