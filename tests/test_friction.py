@@ -249,29 +249,23 @@ def test_array_forms_are_the_scalar_law():
         assert np.asarray(torque(v.reshape(6, -1))).shape == (6, v.size // 6)
 
 
-def _same_breakaway(law):
-    """The law with its (-) breakaway level set to the (+) one (the from-rest level is g(0) of the (+) column)."""
-    if isinstance(law, CoulombViscous):
-        return CoulombViscous(tau_c=(law.tau_c[0], law.tau_c[0]), sigma2=law.sigma2)
-    top = max(law.tau_s[0], law.tau_c[1])
-    return StribeckStatic(tau_c=law.tau_c, tau_s=(top, top), v_s=law.v_s, sigma2=law.sigma2)
-
-
 @pytest.mark.parametrize("law", _LAWS[2:], ids=["coulomb", "stribeck"])
 def test_set_valued_boundary_is_exactly_the_breakaway_level(law):
     """|v_free| = h w tau_s (exact in binary) sticks with F = tau_s; the next float slips with F = tau_s + sigma2 v1.
 
-    From rest the level is g(0) (set_valued_level); the negative push is checked on a law whose
-    two breakaway columns agree, so the check does not depend on which column g(0) takes.
+    From rest the level is g(0) = tau_s of the pushed direction's column (set_valued_level): the
+    (+) level for a positive push, the (-) level for a negative one, the law's ``breakaway``.
     Sliding on, the level is (2.29) at the current speed with the column of the motion.
     """
     from furuta_pin.model.friction import static_implicit_step
     from furuta_pin.plant import friction as pf
 
     h, w = 2.0**-10, 2.0
-    for sgn, k, rest in ((1.0, 0, law), (-1.0, 1, _same_breakaway(law))):
+    for sgn, k in ((1.0, 0), (-1.0, 1)):
+        rest = law
         prm = pf.friction_params(rest, 0, True)
         ts = rest.tau_c[k] if isinstance(rest, CoulombViscous) else rest.tau_s[k]
+        assert ts == rest.breakaway(sgn)
         at = sgn * h * w * ts
         for step in (pf._static_step(prm, 0.0, at, w, h), static_implicit_step(rest, 0.0, at, w, h)):
             assert step == (at / (h * w), 0.0)  # sticks, friction = the command = the breakaway level

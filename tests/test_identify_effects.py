@@ -296,16 +296,20 @@ def test_holding_drive_matches_pinocchio_rnea() -> None:
 
 
 def test_law_stops_find_the_short_stops_the_reading_misses() -> None:
-    """The Coulomb law's event rule finds the plant's stops at reversals that the run-length detector misses.
+    """The Coulomb effect's reaction set covers most of the plant's stops that the run-length detector misses.
 
     Reference: the simulator's own arm rate (the intervals whose both ends move below 5e-3 rad/s, as
-    ``bench/roundtrip_causes.py`` records them) on the 12 s Coulomb log of excitation seed 5, where the
-    arm stops for one or two samples at reversals. With the true rig and the planted levels the drive
-    lies inside the band at the true rests, and the law's stops united with the reading's rests cover
-    every true rest interval; the reading alone misses some.
+    ``bench/roundtrip_causes.py`` records them) on the 12 s Coulomb logs of excitation seeds 0 to 9,
+    where the arm stops for one or two samples. With the true rig and the planted levels in the drive,
+    the reading's rests (:func:`stuck_intervals`) miss 23 true rest intervals over the ten logs; united
+    with the law's stops (:func:`law_stops`) and the reversal intervals (:func:`reversal_intervals`),
+    the effect's reaction set, 4 (measured 2026-12-17). Those four are stops without a sign change of
+    the smoothed rate (seed 1: the arm stops and goes on the same way) or shorter than the smoother
+    resolves (seed 3: two intervals read at -0.08 rad/s). Asserted: fewer than a fifth left, and at
+    least 15 missed by the reading alone (the logs do hold such stops).
     """
     from furuta_pin.identify import synthetic
-    from furuta_pin.identify.effects.base import holding_drive, law_stops, stuck_intervals
+    from furuta_pin.identify.effects.base import holding_drive, law_stops, reversal_intervals, stuck_intervals
 
     recorded: dict[str, np.ndarray] = {}
     run = synthetic.Simulator.run
@@ -315,24 +319,28 @@ def test_law_stops_find_the_short_stops_the_reading_misses() -> None:
         recorded["x"] = np.asarray(out.x)
         return out
 
-    synthetic.Simulator.run = recording  # type: ignore[method-assign,assignment]
-    try:
-        spec = SyntheticSpec(duration=12.0, effects=CASES["coulomb_arm"], param_errors=ERRORS, seed=5)
-        log = generate(spec)
-    finally:
-        synthetic.Simulator.run = run  # type: ignore[method-assign]
-    slow = np.abs(recorded["x"][:, 2]) < 5e-3
-    true = np.flatnonzero(slow[1:] & slow[:-1])
-    ctx = _context(log, load_model(true_rig(SyntheticSpec(param_errors=ERRORS))))
-    prep = ctx.prepared  # type: ignore[attr-defined]
-    drive = holding_drive(ctx, ctx.bp.nominal, np.zeros((prep.n, 2)))  # type: ignore[arg-type,attr-defined]
     level = CASES["coulomb_arm"]["coulomb_arm"]
     band = (level["tau_pos"], level["tau_neg"])
-    rests = stuck_intervals(prep)
-    both = np.union1d(rests, law_stops(prep, drive, band))
-    assert true.size > 20
-    assert np.setdiff1d(true, rests).size >= 3  # the reading's rests miss short stops here
-    assert np.setdiff1d(true, both).size == 0
+    true_model = load_model(true_rig(SyntheticSpec(param_errors=ERRORS)))
+    missed_by_rests = missed_by_set = 0
+    for seed in range(10):
+        synthetic.Simulator.run = recording  # type: ignore[method-assign,assignment]
+        try:
+            spec = SyntheticSpec(duration=12.0, effects=CASES["coulomb_arm"], param_errors=ERRORS, seed=seed)
+            log = generate(spec)
+        finally:
+            synthetic.Simulator.run = run  # type: ignore[method-assign]
+        slow = np.abs(recorded["x"][:, 2]) < 5e-3
+        true = np.flatnonzero(slow[1:] & slow[:-1])
+        ctx = _context(log, true_model)
+        prep = ctx.prepared  # type: ignore[attr-defined]
+        drive = holding_drive(ctx, ctx.bp.nominal, np.zeros((prep.n, 2)))  # type: ignore[arg-type,attr-defined]
+        rests = stuck_intervals(prep)
+        reactions = np.union1d(np.union1d(rests, law_stops(prep, drive, band)), reversal_intervals(prep))
+        missed_by_rests += np.setdiff1d(true, rests).size
+        missed_by_set += np.setdiff1d(true, reactions).size
+    assert missed_by_rests >= 15
+    assert missed_by_set < 0.2 * missed_by_rests, (missed_by_set, missed_by_rests)
 
 
 HARD_SEEDS = (2, 5)  # the excitations with the fastest arm, where the reading's rests miss the most stops

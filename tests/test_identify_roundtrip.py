@@ -28,7 +28,7 @@ import pytest
 from scipy import stats
 
 from furuta_pin.description.rig import get_rig
-from furuta_pin.identify.base_params import base_parameters
+from furuta_pin.identify.base_params import base_parameters, represent
 from furuta_pin.identify.effects import EffectContext, SimContext, registry
 from furuta_pin.identify.effects.base import compose_components
 from furuta_pin.identify.fit import Active, Fitter
@@ -37,7 +37,7 @@ from furuta_pin.identify.pipeline import IdentifyConfig
 from furuta_pin.identify.saved_model import load_saved_model, write_saved_model
 from furuta_pin.identify.segments import prepare_segments
 from furuta_pin.identify.select import fit_effect
-from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS, SyntheticSpec, generate
+from furuta_pin.identify.synthetic import STANDARD_PARAM_ERRORS, SyntheticSpec, generate, true_rig
 from furuta_pin.identify.uncertainty import standard_errors
 from furuta_pin.model.dynamics import FurutaModel
 from furuta_pin.model.friction import CoulombViscous
@@ -89,6 +89,51 @@ def _identify(truth: dict[str, dict[str, float]], seconds: float, seed: int):  #
     return model, bp, ctx, final, se
 
 
+#: The parameters that are torques (or torques per unit): what a torque gain's anchored inertia scale divides.
+TORQUE_PARAMS = {
+    ("viscous_arm", "b"),
+    ("coulomb_arm", "tau_pos"),
+    ("coulomb_arm", "tau_neg"),
+    ("viscous_pendulum", "b"),
+    ("torque_gain", "gain"),
+    ("arm_spring", "k"),
+}
+
+
+def _inertia_scale(seed: int) -> float:
+    """The true rig's common inertia scale against the URDF's: the gravity row of its base parameters [-]."""
+    model = FurutaModel.from_rig(get_rig("hernandez_guzman"))
+    bp = base_parameters(model, MomentumRegressor(model))
+    spec = SyntheticSpec(duration=1.0, effects={}, param_errors=STANDARD_PARAM_ERRORS, seed=seed)
+    beta, misfit = represent(bp, model, FurutaModel.from_rig(true_rig(spec)))
+    assert misfit < 1e-12
+    return float(bp.gravity_row @ beta / (bp.gravity_row @ bp.nominal))
+
+
+def _reportable(truth: dict[str, dict[str, float]], seed: int) -> dict[str, dict[str, float]]:
+    """The truth as the fit can report it: its two structural combinations resolved as the fit resolves them.
+
+    * With a torque gain the fit holds the inertias' common scale at the URDF's (the report's
+      "torque_gain x common scale of all inertias"): every torque parameter comes back divided
+      by the true rig's scale (:func:`_inertia_scale`, 1.012 for the standard errors).
+    * With an asymmetric Coulomb law beside the spring, the asymmetry ``a = (tau_pos - tau_neg) / 2``
+      is the constant torque ``-a`` (``test_coulomb_asymmetry_is_a_constant_torque``): the levels
+      come back equal at their mean, the spring's rest angle shifted by ``-a / k``.
+    """
+    out = {n: dict(p) for n, p in truth.items()}
+    if "coulomb_arm" in out and "arm_spring" in out:
+        c, spring = out["coulomb_arm"], out["arm_spring"]
+        a = (c["tau_pos"] - c["tau_neg"]) / 2.0
+        c["tau_pos"] = c["tau_neg"] = (c["tau_pos"] + c["tau_neg"]) / 2.0
+        spring["theta_rest"] -= a / spring["k"]
+    if "torque_gain" in out:
+        s = _inertia_scale(seed)
+        for name, key in TORQUE_PARAMS:
+            if name in out and key in out[name]:
+                out[name][key] /= s
+    return out
+
+
 def _check_back(truth: dict[str, dict[str, float]], final, se) -> int:  # noqa: ANN001 - a test helper
     z = z_family(sum(len(p) for p in truth.values()))
     checked = 0
@@ -110,7 +155,7 @@ def test_mechanical_effects_come_back_and_save(tmp_path: Path) -> None:
     """
     model, bp, ctx, final, se = _identify(MECHANICAL, 8.0, seed=2)
     assert {a.effect.name for a in final.active} == set(MECHANICAL)
-    assert _check_back(MECHANICAL, final, se) == 11
+    assert _check_back(_reportable(MECHANICAL, 2), final, se) == 11
     sharp = {("viscous_arm", "b"), ("torque_gain", "gain"), ("arm_spring", "k"), ("input_delay", "samples")}
     for a, p, s in zip(final.active, final.params, se):
         for key in p:
@@ -157,7 +202,7 @@ def test_armature_comes_back() -> None:
     """
     _, _, ctx, final, se = _identify(ELECTRICAL, 12.0, seed=2)
     motor = ELECTRICAL["motor_electrical"]
-    truth = {n: dict(p) for n, p in ELECTRICAL.items() if n != "motor_electrical"}
+    truth = _reportable({n: p for n, p in ELECTRICAL.items() if n != "motor_electrical"}, 2)
     truth["motor_electrical"] = {"b_emf": motor["km"] ** 2 / motor["r"]}
     assert _check_back(truth, final, se) == 6
     i = [a.effect.name for a in final.active].index("motor_electrical")
@@ -201,3 +246,34 @@ def test_lugre_level_comes_back() -> None:
     assert _check_back(truth, final, se) == 5
     i = [a.effect.name for a in final.active].index("lugre_arm")
     assert se[i]["tau_c"] < 0.1 * truth["lugre_arm"]["tau_c"]
+
+
+def test_coulomb_asymmetry_is_a_constant_torque() -> None:
+    """The plant's set-valued step of an asymmetric Coulomb law is the symmetric one's plus a constant torque.
+
+    Levels ``(m + a, m - a)`` and a constant arm torque ``c`` against levels ``(m, m)`` and ``c - a``:
+    for every start (at rest, sliding on, reversing) the substep's end speed is the same and the
+    friction differs by ``a`` exactly, to rounding (:func:`furuta_pin.model.friction.static_map_step`,
+    the backward-Euler step the plant uses). So no log can tell the asymmetry from the spring's
+    ``k theta_rest``, which is why the fit ties the levels beside a spring (``CoulombArm.tie``).
+    """
+    from furuta_pin.model.friction import static_map_step
+
+    rng = np.random.default_rng(7)
+    m, a = 0.005, -0.001
+    asym, sym = ((m + a, m - a),) * 3, ((m, m),) * 3  # (tau_c, tau_s, v_s) columns; tau_s = tau_c: Coulomb
+    zero = (0.0, 0.0)
+    regimes = {"rest": 0, "slide": 0, "reverse": 0, "stick": 0}
+    for _ in range(4000):
+        w, h = rng.uniform(50.0, 500.0), rng.choice([1.25e-3, 2.5e-3])
+        v0 = rng.choice([0.0, 1.0, -1.0]) * rng.uniform(0.0, 0.05)
+        v_free = v0 + rng.uniform(-2.0, 2.0) * max(
+            abs(v0), h * w * m
+        )  # near the band: stops, slips, reversals
+        f1, v1 = static_map_step(zero, asym[0], asym[1], (1.0, 1.0), v0, v_free, w, h)
+        f2, v2 = static_map_step(zero, sym[0], sym[1], (1.0, 1.0), v0, v_free - h * w * a, w, h)
+        assert v1 == pytest.approx(v2, abs=1e-15)
+        assert f1 == pytest.approx(f2 + a, abs=1e-15)
+        regimes["rest" if v0 == 0.0 else ("reverse" if v0 * v_free < 0 else "slide")] += 1
+        regimes["stick"] += v1 == 0.0
+    assert min(regimes.values()) > 200  # every regime is exercised

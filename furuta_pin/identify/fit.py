@@ -68,7 +68,7 @@ import numpy as np
 from scipy import signal
 from scipy.optimize import lsq_linear
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, holding_drive, law_stops
+from furuta_pin.identify.effects.base import Design, Effect, EffectContext, Tie, holding_drive, law_stops
 
 __all__ = ["Active", "FitResult", "Fitter"]
 
@@ -116,6 +116,8 @@ class FitResult:
         coeff_cov: covariance of each active effect's linear coefficients, (k, k) each.
         params_se: standard errors of each active effect's parameters (NaN for a nonlinear
             setting, fixed by the search and not by the linear fit).
+        ties: the structural ties the fit imposed between effects' coefficients
+            (:meth:`.effects.base.Effect.tie`).
     """
 
     active: list[Active]
@@ -130,6 +132,7 @@ class FitResult:
     beta_se: np.ndarray = field(default_factory=lambda: np.zeros(0))
     coeff_cov: list[np.ndarray] = field(default_factory=list)
     params_se: list[dict[str, float]] = field(default_factory=list)
+    ties: list[Tie] = field(default_factory=list)
 
     def wald(self, i: int) -> float:
         """Wald statistic ``c^T Cov^-1 c`` of the ``i``-th active effect's linear coefficients [-].
@@ -182,6 +185,24 @@ def _null_space(C: np.ndarray, n: int) -> np.ndarray:
     rank = int(np.sum(s > 1e-12 * max(s.max(), 1e-300)))
     out: np.ndarray = vt[rank:].T
     return out
+
+
+def _tie_matrix(active: list[Active], ks: list[int]) -> tuple[np.ndarray | None, list[Tie]]:
+    """The matrix ``T`` of the model's ties, every coefficient ``c = T c_free``, and the ties; ``(None, [])`` if none.
+
+    Block-diagonal over the active effects (``ks`` their coefficient counts): an effect's
+    :meth:`.effects.base.Effect.tie` with the others, or the identity.
+    """
+    ties = [a.effect.tie([b.effect for b in active if b is not a]) for a in active]
+    if all(t is None for t in ties):
+        return None, []
+    blocks = [np.eye(k) if t is None else t.matrix() for t, k in zip(ties, ks)]
+    T = np.zeros((sum(ks), sum(b.shape[1] for b in blocks)))
+    r = c = 0
+    for b in blocks:
+        T[r : r + b.shape[0], c : c + b.shape[1]] = b
+        r, c = r + b.shape[0], c + b.shape[1]
+    return T, [t for t in ties if t is not None]
 
 
 def _params_se(active: Active, c: np.ndarray, cov: np.ndarray) -> dict[str, float]:
@@ -425,9 +446,15 @@ class Fitter:
         anchored = any(a.effect.anchors_scale for a in active)
         lower = np.concatenate([d.lower for d in designs]) if designs else np.zeros(0)
         upper = np.concatenate([d.upper for d in designs]) if designs else np.zeros(0)
+        T, ties = _tie_matrix(active, ks)
+        if T is not None:  # c = T c_free: a free coefficient's bounds are the tightest of those it sets
+            lower = np.array([lower[T[:, j] > 0].max() for j in range(T.shape[1])])
+            upper = np.array([upper[T[:, j] > 0].min() for j in range(T.shape[1])])
         react = self._reaction(active)
         rkey = None if react is None else react.tobytes()
         Ab, Ae, y = self._rows(active, react, rkey, "train")
+        if T is not None:
+            Ae = Ae @ T
         g_nom = float(bp.gravity_row @ bp.nominal)
         rows = [bp.lateral_row]
         rhs = [0.0]
@@ -447,12 +474,20 @@ class Fitter:
         beta = bp.nominal + dbeta
         res = {"train": (y - Ab @ dbeta - Ae @ c).reshape(-1, 2)}
         A1, A2, yy = self._rows(active, react, rkey, "holdout")
+        if T is not None:
+            A2 = A2 @ T
         res["holdout"] = (yy - A1 @ dbeta - A2 @ c).reshape(-1, 2)
         W, ginv, A = cov
         nw = W.shape[1]
         kernels, traces = self.noise_model(react, rkey, res["train"])
         cov_x = _filtered_noise_cov(A, res["train"].reshape(-1), ginv, kernels, traces)
         beta_se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", W, cov_x[:nw, :nw], W), 0.0))
+        if T is not None:  # back to every effect's own coefficients
+            c = T @ c
+            t_full = np.zeros((nw + T.shape[0], nw + T.shape[1]))
+            t_full[:nw, :nw] = np.eye(nw)
+            t_full[nw:, nw:] = T
+            cov_x = t_full @ cov_x @ t_full.T
         coeffs, params, coeff_cov, params_se = [], [], [], []
         i = 0
         for a, k in zip(active, ks):
@@ -476,6 +511,7 @@ class Fitter:
             beta_se=beta_se,
             coeff_cov=coeff_cov,
             params_se=params_se,
+            ties=ties,
         )
 
     def evaluate(self, active: list[Active], coeffs: list[np.ndarray]) -> FitResult:

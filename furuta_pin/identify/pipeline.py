@@ -181,6 +181,9 @@ def _identifiability(
             "resolution": "the URDF's lateral centre of mass is kept; an offset is reported as pendulum_offset",
         },
     ]
+    out += [
+        {"combination": t.combination, "kind": "structural", "resolution": t.resolution} for t in final.ties
+    ]
     for w in final.unidentified:
         terms = [f"{w[i]:+.3f} [{bp.combos[i]}]" for i in np.argsort(-np.abs(w)) if abs(w[i]) > 0.05]
         out.append(

@@ -223,11 +223,18 @@ def set_valued_level(tau_c: Pair, tau_s: Pair, v_s: Pair, v0: float, v_free: flo
     """The friction level a set-valued static map opposes over a substep [N m].
 
     While the joint slides on (``v0 v_free > 0``) it is the curve (2.29) at the current speed
-    ``v0``; when the joint is stopped or reverses it is the curve at ``v = 0``, ``g(0)``, whose
-    column is the one :func:`side` selects for ``v = 0``: the (+) column, for a push either way.
-    Arguments are the ``(positive, negative)`` columns; ``tau_s = tau_c`` is Coulomb's.
+    ``v0``; when the joint is stopped or reverses it is the curve at ``v = 0``, ``g(0) = tau_s``,
+    of the column of the direction it is pushed (``v_free``): the breakaway level of that
+    direction (:meth:`CoulombViscous.breakaway`, :meth:`StribeckStatic.breakaway`). Until
+    2026-12-17 it was the (+) column for a push either way; an asymmetric law then held the
+    joint against ``[-tau_s(+), tau_s(+)]`` instead of ``[-tau_s(-), tau_s(+)]``, and was no
+    longer the symmetric law plus a constant torque (docs/identification.md, "The interval of
+    each reversal"). Arguments are the ``(positive, negative)`` columns; ``tau_s = tau_c`` is
+    Coulomb's.
     """
-    return stribeck_g(tau_c, tau_s, v_s, v0 if v0 * v_free > 0.0 else 0.0)
+    if v0 * v_free > 0.0:
+        return stribeck_g(tau_c, tau_s, v_s, v0)
+    return side(tau_s[0], tau_s[1], v_free)
 
 
 @njit

@@ -25,6 +25,7 @@ class ArmSpring(Effect):
 
     name = "arm_spring"
     summary = "e_arm = -k (theta_arm - theta_rest)"
+    constant_arm = True  # k theta_rest
 
     def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
         """Columns ``spring_torque(theta_arm, 1, 0) = -theta_arm`` and ``spring_torque(0, 1, 1) = 1``."""

@@ -25,7 +25,7 @@ finds it.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, ClassVar
 
@@ -42,7 +42,7 @@ if TYPE_CHECKING:
     from furuta_pin.model.dynamics import FurutaModel
     from furuta_pin.sim.simulator import PlantComponent
 
-__all__ = ["Design", "Effect", "EffectContext", "SimContext", "arm_friction_law", "compose_components"]
+__all__ = ["Design", "Effect", "EffectContext", "SimContext", "Tie", "arm_friction_law", "compose_components"]
 
 Settings = dict[str, float]
 
@@ -130,6 +130,33 @@ class Design:
         return cls(columns=cols, offset=None, names=names, lower=lo, upper=np.full(k, np.inf))
 
 
+@dataclass(frozen=True)
+class Tie:
+    """Coefficients of an effect that a model must share: ``c = c_free[share]``.
+
+    Attributes:
+        share: for each of the effect's ``k`` coefficients, the index of the free coefficient
+            it equals, (k,) of ``0..k' - 1``, each index used.
+        combination: the structurally unidentifiable combination, for the report.
+        resolution: how the fit resolves it, for the report.
+    """
+
+    share: tuple[int, ...]
+    combination: str
+    resolution: str
+
+    def __post_init__(self) -> None:
+        used = set(self.share)
+        if not self.share or used != set(range(len(used))):
+            raise ValueError(f"Tie field 'share' must use each of 0..k'-1, got {self.share!r}")
+
+    def matrix(self) -> np.ndarray:
+        """The (k, k') 0/1 matrix ``T`` with ``c = T c_free``."""
+        out = np.zeros((len(self.share), max(self.share) + 1))
+        out[np.arange(len(self.share)), self.share] = 1.0
+        return out
+
+
 class Effect(ABC):
     """A physical effect the rigid-body model may lack.
 
@@ -141,6 +168,8 @@ class Effect(ABC):
         n_nonlinear: number of nonlinear settings (counted as parameters in the F-test).
         arm_level: the effect gives the arm friction's Coulomb or static level; the arm has one
             friction law (:func:`arm_friction_law`), so a model holds at most one such effect.
+        constant_arm: one of the effect's columns is a constant arm torque (the spring's
+            ``k theta_rest``); see :meth:`tie`.
     """
 
     name: ClassVar[str] = "effect"
@@ -149,6 +178,9 @@ class Effect(ABC):
     anchors_scale: ClassVar[bool] = False
     n_nonlinear: ClassVar[int] = 0
     arm_level: ClassVar[bool] = False  # the arm friction's static level: at most one such effect
+    constant_arm: ClassVar[bool] = (
+        False  # one of its columns is a constant arm torque (a spring's k theta_rest)
+    )
 
     def available(self, ctx: EffectContext) -> bool:
         """Whether the log has what the effect needs."""
@@ -177,6 +209,15 @@ class Effect(ABC):
     def n_params(self, coeffs: np.ndarray) -> int:
         """Parameters counted by the F-test: the linear coefficients and the nonlinear settings."""
         return int(coeffs.size) + int(self.n_nonlinear)
+
+    def tie(self, others: Sequence[Effect]) -> Tie | None:
+        """The coefficients this effect shares in a model with ``others``, or None (all free).
+
+        Where the model cannot tell a direction of this effect's coefficients from another
+        effect's (a structural identifiability, not the log's), the fit ties them by the
+        returned :class:`Tie`, and the report names it (:attr:`Tie.combination`).
+        """
+        return None
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray | None:
         """Intervals where this effect's arm torque is a reaction (static friction), or None.

@@ -36,9 +36,18 @@ instant the measurement fixes only to a few ms, so its mean friction is set-valu
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from furuta_pin.identify.effects.base import Design, Effect, EffectContext, reaction_set, reversal_intervals
+from furuta_pin.identify.effects.base import (
+    Design,
+    Effect,
+    EffectContext,
+    Tie,
+    reaction_set,
+    reversal_intervals,
+)
 from furuta_pin.model.friction import CoulombViscous
 
 __all__ = ["EFFECT", "EPS", "CoulombArm"]
@@ -63,6 +72,25 @@ class CoulombArm(Effect):
         pos = ctx.arm(-m(np.asarray(_UNIT_POS.torque(v, EPS))))
         neg = ctx.arm(-m(np.asarray(_UNIT_NEG.torque(v, EPS))))
         return Design.linear([pos, neg], ("tau_pos", "tau_neg"), lower=[0.0, 0.0])
+
+    def tie(self, others: Sequence[Effect]) -> Tie | None:
+        """Equal levels beside a constant arm torque (:attr:`Effect.constant_arm`, the spring's ``k theta_rest``).
+
+        The asymmetric law is the symmetric one at the mean level ``(tau_pos + tau_neg) / 2``
+        plus the constant torque ``-(tau_pos - tau_neg) / 2``, in every regime: while sliding
+        by its two levels, and at rest because the static band ``[-tau_neg, tau_pos]`` of the
+        drive is the symmetric band shifted by the same constant. No log can tell the
+        asymmetry from the constant (``tests/test_identify_roundtrip.py::test_coulomb_asymmetry_is_a_constant_torque``
+        simulates both), so the levels are fitted equal and the constant is the other effect's.
+        """
+        if not any(o.constant_arm for o in others):
+            return None
+        return Tie(
+            share=(0, 0),
+            combination="coulomb_arm (tau_pos - tau_neg) / 2 x arm_spring k theta_rest",
+            resolution="one constant arm torque in every regime; the Coulomb levels are fitted equal and "
+            "the constant is the spring's rest angle",
+        )
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
         """Where the arm sticks or crawls, and the interval of each reversal."""
