@@ -151,11 +151,19 @@ def test_mechanical_effects_come_back_and_save(tmp_path: Path) -> None:
 
     The well-determined parameters (the viscous coefficients, gain, spring stiffness, delay,
     encoder offset) have standard errors well below their size, so the test can fail; the
-    saved model composes into the same components as the truth.
+    saved model composes into the same components as the truth. The reference is the truth as the
+    fit can report it (:func:`_reportable`): the torques in the URDF's inertia scale, which the
+    gain holds, and the Coulomb asymmetry in the spring's rest angle, tied by the fit.
     """
     model, bp, ctx, final, se = _identify(MECHANICAL, 8.0, seed=2)
     assert {a.effect.name for a in final.active} == set(MECHANICAL)
     assert _check_back(_reportable(MECHANICAL, 2), final, se) == 11
+    # the structural tie beside the spring: one free level, named for the report
+    assert [t.combination for t in final.ties] == [
+        "coulomb_arm (tau_pos - tau_neg) / 2 x arm_spring's constant arm torque"
+    ]
+    coulomb = final.params_of("coulomb_arm")
+    assert coulomb is not None and coulomb["tau_pos"] == coulomb["tau_neg"]
     sharp = {("viscous_arm", "b"), ("torque_gain", "gain"), ("arm_spring", "k"), ("input_delay", "samples")}
     for a, p, s in zip(final.active, final.params, se):
         for key in p:

@@ -66,6 +66,7 @@ from typing import Any
 
 import numpy as np
 from scipy import signal
+from scipy.linalg import block_diag
 from scipy.optimize import lsq_linear
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext, Tie, holding_drive, law_stops
@@ -196,12 +197,7 @@ def _tie_matrix(active: list[Active], ks: list[int]) -> tuple[np.ndarray | None,
     ties = [a.effect.tie([b.effect for b in active if b is not a]) for a in active]
     if all(t is None for t in ties):
         return None, []
-    blocks = [np.eye(k) if t is None else t.matrix() for t, k in zip(ties, ks)]
-    T = np.zeros((sum(ks), sum(b.shape[1] for b in blocks)))
-    r = c = 0
-    for b in blocks:
-        T[r : r + b.shape[0], c : c + b.shape[1]] = b
-        r, c = r + b.shape[0], c + b.shape[1]
+    T: np.ndarray = block_diag(*(np.eye(k) if t is None else t.matrix() for t, k in zip(ties, ks)))
     return T, [t for t in ties if t is not None]
 
 
@@ -484,9 +480,7 @@ class Fitter:
         beta_se = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", W, cov_x[:nw, :nw], W), 0.0))
         if T is not None:  # back to every effect's own coefficients
             c = T @ c
-            t_full = np.zeros((nw + T.shape[0], nw + T.shape[1]))
-            t_full[:nw, :nw] = np.eye(nw)
-            t_full[nw:, nw:] = T
+            t_full = block_diag(np.eye(nw), T)
             cov_x = t_full @ cov_x @ t_full.T
         coeffs, params, coeff_cov, params_se = [], [], [], []
         i = 0

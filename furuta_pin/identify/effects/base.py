@@ -178,9 +178,8 @@ class Effect(ABC):
     anchors_scale: ClassVar[bool] = False
     n_nonlinear: ClassVar[int] = 0
     arm_level: ClassVar[bool] = False  # the arm friction's static level: at most one such effect
-    constant_arm: ClassVar[bool] = (
-        False  # one of its columns is a constant arm torque (a spring's k theta_rest)
-    )
+    # one of its columns is a constant arm torque (a spring's k theta_rest)
+    constant_arm: ClassVar[bool] = False
 
     def available(self, ctx: EffectContext) -> bool:
         """Whether the log has what the effect needs."""

@@ -80,16 +80,18 @@ class CoulombArm(Effect):
         plus the constant torque ``-(tau_pos - tau_neg) / 2``, in every regime: while sliding
         by its two levels, and at rest because the static band ``[-tau_neg, tau_pos]`` of the
         drive is the symmetric band shifted by the same constant. No log can tell the
-        asymmetry from the constant (``tests/test_identify_roundtrip.py::test_coulomb_asymmetry_is_a_constant_torque``
-        simulates both), so the levels are fitted equal and the constant is the other effect's.
+        asymmetry from the constant (the plant's step of both laws:
+        ``tests/test_identify_roundtrip.py::test_coulomb_asymmetry_is_a_constant_torque``), so
+        the levels are fitted equal and the constant is the other effect's.
         """
-        if not any(o.constant_arm for o in others):
+        holder = next((o for o in others if o.constant_arm), None)
+        if holder is None:
             return None
         return Tie(
             share=(0, 0),
-            combination="coulomb_arm (tau_pos - tau_neg) / 2 x arm_spring k theta_rest",
+            combination=f"coulomb_arm (tau_pos - tau_neg) / 2 x {holder.name}'s constant arm torque",
             resolution="one constant arm torque in every regime; the Coulomb levels are fitted equal and "
-            "the constant is the spring's rest angle",
+            f"the constant is {holder.name}'s",
         )
 
     def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
