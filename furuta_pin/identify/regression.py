@@ -76,8 +76,9 @@ class RegressionConfig:
         filter_order: order of ``F`` (applied forward and backward).
         smooth_cutoff: corner frequency of the angle smoother [Hz]; capped at 0.4 fs.
         smooth_order: order of the angle smoother.
-        friction_cutoff: corner frequency of the smoother of the velocity that friction
-            features use (its sign must be right near reversals) [Hz].
+        friction_cutoff: corner frequency of the smoother of the readings' velocity that the
+            LuGre column and the friction law's stops use (``v_slow``; the Coulomb column uses the
+            dequantised rate ``v``, docs/identification.md, "The interval of each reversal") [Hz].
         edge: seconds dropped at both ends of each filtered segment; None for ``0.75 / cutoff``.
         holdout: the final fraction of the log kept for evaluation.
         integrated: apply ``F`` to the running sum of an interval series and difference the

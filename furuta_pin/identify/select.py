@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from furuta_pin.identify.effects.base import LAW_STOPS, Effect
+from furuta_pin.identify.effects.base import LAW_STOPS, Design, Effect, EffectContext
 from furuta_pin.identify.fit import Active, FitResult, Fitter
 
 __all__ = ["SelectionConfig", "Step", "fit_effect", "select", "significance"]
@@ -139,6 +139,54 @@ def fit_effect(fitter: Fitter, base: list[Active], effect: Effect) -> FitResult:
     return best
 
 
+class _Reactions(Effect):
+    """The free reactions of an arm-friction candidate without its law: the null its law must beat.
+
+    No columns; its reaction intervals are the candidate's (rests, the law's stops, reversals).
+    """
+
+    name = "reactions"
+    summary = "the arm's torque free in the given intervals"
+
+    def __init__(self, intervals: np.ndarray) -> None:
+        self.intervals = intervals
+
+    def design(self, ctx: EffectContext, settings: dict[str, float]) -> Design:
+        """No columns."""
+        return Design(np.zeros((ctx.n, 2, 0)), None, (), np.zeros(0), np.zeros(0))
+
+    def params(self, coeffs: np.ndarray, settings: dict[str, float]) -> dict[str, float]:
+        """None."""
+        return {}
+
+    def reaction_intervals(self, ctx: EffectContext) -> np.ndarray:
+        """The candidate's reaction intervals."""
+        return self.intervals
+
+
+def _beyond_reactions(fitter: Fitter, fit: FitResult, i: int, cfg: SelectionConfig) -> str | None:
+    """Why the friction law of ``fit.active[i]`` is not supported beyond its free reactions, or None.
+
+    A friction candidate's reactions (its rests, stops and reversals) are free torques, and
+    they lower the held-out RSS by themselves wherever the model misses anything at those
+    intervals: on a log with a cogging ripple and no friction, LuGre's rests took 86 % of the
+    held-out RSS (seed 3 of ``bench/identify.py --table``, docs/identification.md, "The
+    interval of each reversal"). The law is kept only if it passes the held-out F-test
+    against the same model with its reactions and without its law. Call right after
+    :func:`fit_effect`, while ``fitter.ctx.cache`` holds the candidate's stops.
+    """
+    effect = fit.active[i].effect
+    react = effect.reaction_intervals(fitter.ctx)
+    if react is None:
+        return None
+    others = [a for j, a in enumerate(fit.active) if j != i % len(fit.active)]
+    null = fitter.fit([*others, Active(_Reactions(np.asarray(react)), {})])
+    f, p, _ = significance(fitter, null, fit, effect.n_params(fit.coeffs[i]))
+    if p < cfg.alpha:
+        return None
+    return f"{effect.name}'s law adds nothing beyond its free reactions (F {f:.3g}, p {p:.2g})"
+
+
 def _k(effect: Effect, fit: FitResult) -> int:
     return effect.n_params(fit.coeffs[-1])
 
@@ -225,6 +273,8 @@ def _pair(
                 sub = FitResult(**{**two.__dict__})
                 sub.active, sub.coeffs, sub.coeff_cov = two.active[:-1], two.coeffs[:-1], two.coeff_cov[:-1]
                 why = _includes_zero(sub)
+            if why is None and p < cfg.alpha and gain >= cfg.min_gain:
+                why = _beyond_reactions(fitter, two, -1, cfg) or _beyond_reactions(fitter, two, -2, cfg)
             logger.info("  pair %s + %s: gain %6.3f  F %8.3g  p %.2g %s", a, b, gain, f, p, why or "")
             if why is None and p < cfg.alpha and gain >= cfg.min_gain:
                 if best is None or two.rss_holdout < best[1].fit.rss_holdout:
@@ -301,6 +351,8 @@ def select(fitter: Fitter, effects: list[Effect], config: SelectionConfig | None
             r = fit_effect(fitter, current.active, effect)
             f, p, gain = significance(fitter, current, r, _k(effect, r))
             why = effect.implausible(r.params[-1]) or _includes_zero(r)
+            if why is None and p < cfg.alpha and gain >= cfg.min_gain:
+                why = _beyond_reactions(fitter, r, -1, cfg)
             steps.append(Step(effect.name, r, f, p, gain, why))
         out.rounds.append(steps)
         eligible = [
