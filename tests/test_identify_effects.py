@@ -198,9 +198,16 @@ def test_refit_accepted_only_where_it_helps_held_out() -> None:
     assert exact["effects"] == []
 
 
-def test_ripple_outside_library_is_unexplained() -> None:
-    """A torque ripple periodic in the arm angle leaves structure: unexplained, and the summary says so."""
-    report = _run("ripple")
+@pytest.mark.parametrize("seed", [0, 3])
+def test_ripple_outside_library_is_unexplained(seed: int) -> None:
+    """A torque ripple periodic in the arm angle leaves structure: unexplained, and the summary says so.
+
+    No library effect takes it: on seed 3 LuGre did (tau_c 0.15 mN m, held-out gain 0.86), by the
+    free reactions of its rests alone, until a friction law had to beat its own reactions
+    (``select._beyond_reactions``: there F 0.66, p 0.66).
+    """
+    report = _run("ripple", seed, simulate=seed == 0)
+    assert report["effects"] == []
     assert report["residual"]["unexplained"] is True  # type: ignore[index]
     assert report["residual"]["whiteness_after"] < 0.7  # type: ignore[index]
     assert "UNEXPLAINED" in summary(report)
