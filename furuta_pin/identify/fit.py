@@ -66,7 +66,7 @@ from typing import Any
 
 import numpy as np
 from scipy import signal
-from scipy.linalg import block_diag
+from scipy.linalg import block_diag, toeplitz
 from scipy.optimize import lsq_linear
 
 from furuta_pin.identify.effects.base import Design, Effect, EffectContext, Tie, holding_drive, law_stops
@@ -683,6 +683,34 @@ class Fitter:
             kernels.append(c)
             traces.append(t)
         return kernels, traces
+
+    def projected_samples(self, fit: FitResult) -> float:
+        """Independent held-out samples that ``fit``'s residual keeps after its reactions' projection, both joints [-].
+
+        The noise-share count ``tr(P K P)^2 / tr((P K P)^2)`` per joint, with ``K`` the filtered
+        error's covariance on the held-out segment (the density :meth:`noise_model` reads from
+        the training residual) and ``P`` the projection off the reactions' filtered impulses
+        (the arm's rows; the identity for the pendulum's and without reactions). A direction
+        removes the share of the noise it carries: an isolated interval about one sample, a
+        long rest ``2 B`` per second (docs/identification.md, "The round trip: rests and
+        standard errors").
+        """
+        react = self._reaction(fit.active)
+        rkey = None if react is None else react.tobytes()
+        kernels, _ = self.noise_model(react, rkey, fit.residual_train)
+        m = fit.residual_holdout.shape[0]
+        Qa = self._reaction_basis(react, rkey, "holdout")[0::2] if react is not None else np.zeros((m, 0))
+        total = 0.0
+        for j, c in enumerate(kernels):
+            h = c.size // 2
+            col = np.zeros(m)
+            col[: min(h + 1, m)] = c[h : h + min(h + 1, m)]
+            K = toeplitz(col)
+            if j == 0 and Qa.shape[1]:
+                KQ = K @ Qa
+                K = K - KQ @ Qa.T - Qa @ KQ.T + Qa @ (Qa.T @ KQ) @ Qa.T  # P K P, P = I - Qa Qa^T
+            total += float(np.trace(K) ** 2 / np.sum(K * K))
+        return total
 
     def reaction_dof(self, active: list[Active], seg: str = "holdout") -> float:
         """Independent samples of ``seg`` that the free reactions of ``active`` remove (both joints) [-].

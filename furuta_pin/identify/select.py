@@ -172,7 +172,10 @@ def _beyond_reactions(fitter: Fitter, fit: FitResult, i: int, cfg: SelectionConf
     intervals: on a log with a cogging ripple and no friction, LuGre's rests took 86 % of the
     held-out RSS (seed 3 of ``bench/identify.py --table``, docs/identification.md, "The
     interval of each reversal"). The law is kept only if it passes the held-out F-test
-    against the same model with its reactions and without its law. Call right after
+    against the same model with its reactions and without its law. Both share one
+    projection, so the test's degrees of freedom are the held-out samples the projected
+    residual keeps (:meth:`.fit.Fitter.projected_samples`) less the law's parameters; the
+    base parameters are fitted on the training segment. Call right after
     :func:`fit_effect`, while ``fitter.ctx.cache`` holds the candidate's stops.
     """
     effect = fit.active[i].effect
@@ -181,7 +184,11 @@ def _beyond_reactions(fitter: Fitter, fit: FitResult, i: int, cfg: SelectionConf
         return None
     others = [a for j, a in enumerate(fit.active) if j != i % len(fit.active)]
     null = fitter.fit([*others, Active(_Reactions(np.asarray(react)), {})])
-    f, p, _ = significance(fitter, null, fit, effect.n_params(fit.coeffs[i]))
+    k = effect.n_params(fit.coeffs[i])
+    dof = max(fitter.projected_samples(fit) - k, 1.0)
+    rss0, rss1 = null.rss_holdout, fit.rss_holdout
+    f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
+    p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
     if p < cfg.alpha:
         return None
     return f"{effect.name}'s law adds nothing beyond its free reactions (F {f:.3g}, p {p:.2g})"
