@@ -53,7 +53,9 @@ direction removes the share of the filtered noise it carries, not one sample: th
 standard errors count the directions through ``tr(P K P)`` (:func:`_filtered_noise_cov`),
 with ``K`` the filtered error's covariance (:func:`noise_kernel`). The F-test keeps its
 count of ``2 B`` per second of rest, at least one per rest (:meth:`Fitter.reaction_dof`;
-docs/identification.md, "The round trip: rests and standard errors", says why).
+docs/identification.md, "The round trip: rests and standard errors", says why); the test of
+a friction law against its own reactions, where both fits share the projection, counts the
+held-out samples by the noise share (:meth:`Fitter.projected_samples`).
 """
 
 from __future__ import annotations
@@ -691,8 +693,9 @@ class Fitter:
         error's covariance on the held-out segment (the density :meth:`noise_model` reads from
         the training residual) and ``P`` the projection off the reactions' filtered impulses
         (the arm's rows; the identity for the pendulum's and without reactions). A direction
-        removes the share of the noise it carries: an isolated interval about one sample, a
-        long rest ``2 B`` per second (docs/identification.md, "The round trip: rests and
+        removes the share of the noise it carries: a long rest about ``2 B`` per second, an
+        isolated interval a small fraction of one sample
+        (``tests/test_identify_select.py``; docs/identification.md, "The round trip: rests and
         standard errors").
         """
         react = self._reaction(fit.active)
