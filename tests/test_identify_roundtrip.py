@@ -107,7 +107,7 @@ def _inertia_scale(seed: int) -> float:
     spec = SyntheticSpec(duration=1.0, effects={}, param_errors=STANDARD_PARAM_ERRORS, seed=seed)
     beta, misfit = represent(bp, model, FurutaModel.from_rig(true_rig(spec)))
     assert misfit < 1e-12
-    return float(bp.gravity_row @ beta / (bp.gravity_row @ bp.nominal))
+    return bp.scale(beta)
 
 
 def _reportable(truth: dict[str, dict[str, float]], seed: int) -> dict[str, dict[str, float]]:
@@ -269,7 +269,7 @@ def test_coulomb_asymmetry_is_a_constant_torque() -> None:
 
     rng = np.random.default_rng(7)
     m, a = 0.005, -0.001
-    asym, sym = ((m + a, m - a),) * 3, ((m, m),) * 3  # (tau_c, tau_s, v_s) columns; tau_s = tau_c: Coulomb
+    asym, sym = (m + a, m - a), (m, m)  # (+, -) columns of tau_c and of tau_s = tau_c: Coulomb
     zero = (0.0, 0.0)
     regimes = {"rest": 0, "slide": 0, "reverse": 0, "stick": 0}
     for _ in range(4000):
@@ -278,8 +278,8 @@ def test_coulomb_asymmetry_is_a_constant_torque() -> None:
         v_free = v0 + rng.uniform(-2.0, 2.0) * max(
             abs(v0), h * w * m
         )  # near the band: stops, slips, reversals
-        f1, v1 = static_map_step(zero, asym[0], asym[1], (1.0, 1.0), v0, v_free, w, h)
-        f2, v2 = static_map_step(zero, sym[0], sym[1], (1.0, 1.0), v0, v_free - h * w * a, w, h)
+        f1, v1 = static_map_step(zero, asym, asym, (1.0, 1.0), v0, v_free, w, h)
+        f2, v2 = static_map_step(zero, sym, sym, (1.0, 1.0), v0, v_free - h * w * a, w, h)
         assert v1 == pytest.approx(v2, abs=1e-15)
         assert f1 == pytest.approx(f2 + a, abs=1e-15)
         regimes["rest" if v0 == 0.0 else ("reverse" if v0 * v_free < 0 else "slide")] += 1

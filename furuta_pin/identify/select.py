@@ -185,10 +185,7 @@ def _beyond_reactions(fitter: Fitter, fit: FitResult, i: int, cfg: SelectionConf
     others = [a for j, a in enumerate(fit.active) if j != i % len(fit.active)]
     null = fitter.fit([*others, Active(_Reactions(np.asarray(react)), {})])
     k = effect.n_params(fit.coeffs[i])
-    dof = max(fitter.projected_samples(fit) - k, 1.0)
-    rss0, rss1 = null.rss_holdout, fit.rss_holdout
-    f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
-    p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
+    f, p = _f_test(null.rss_holdout, fit.rss_holdout, k, max(fitter.projected_samples(fit) - k, 1.0))
     if p < cfg.alpha:
         return None
     return f"{effect.name}'s law adds nothing beyond its free reactions (F {f:.3g}, p {p:.2g})"
@@ -213,10 +210,15 @@ def significance(fitter: Fitter, fit0: FitResult, fit1: FitResult, k: float) -> 
     nuisance0, nuisance1 = fitter.reaction_dof(fit0.active), fitter.reaction_dof(fit1.active)
     k = k + max(nuisance1 - nuisance0, 0.0)
     n_par = len(fit1.beta) + sum(a.effect.n_params(c) for a, c in zip(fit1.active, fit1.coeffs)) + nuisance1
-    dof = max(n_effective(fitter) - n_par, 1.0)
+    f, p = _f_test(rss0, rss1, k, max(n_effective(fitter) - n_par, 1.0))
+    return f, p, float(gain)
+
+
+def _f_test(rss0: float, rss1: float, k: float, dof: float) -> tuple[float, float]:
+    """``(F, p_value)`` of the fall from ``rss0`` to ``rss1`` for ``k`` added parameters and ``dof`` left."""
     f = ((rss0 - rss1) / k) / (rss1 / dof) if rss1 > 0 else np.inf
     p = float(stats.f.sf(f, k, dof)) if np.isfinite(f) and f > 0 else (0.0 if f == np.inf else 1.0)
-    return float(f), p, float(gain)
+    return float(f), p
 
 
 CONFIDENCE = 0.95  # [-] level of the coefficients' confidence region an effect must exclude zero from

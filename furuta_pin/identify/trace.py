@@ -384,10 +384,12 @@ def trace(
             chosen, coef, _ = _omp(pool, y, ft, n_eff)
             if not chosen or (family == "cross" and pool[chosen[0]][0].family != "cross"):
                 continue
-            while len(chosen) > 1 and _holdout_rss(pool, chosen, y, yh, ft, fh) >= _holdout_rss(
-                pool, chosen[:-1], y, yh, ft, fh
-            ):
-                chosen = chosen[:-1]  # a further group must also lower the held-out residual
+            rss_h = _holdout_rss(pool, chosen, y, yh, ft, fh)
+            while len(chosen) > 1:  # a further group must also lower the held-out residual
+                fewer = _holdout_rss(pool, chosen[:-1], y, yh, ft, fh)
+                if rss_h < fewer:
+                    break
+                chosen, rss_h = chosen[:-1], fewer
                 coef = _joint_fit(pool, chosen, y, ft)[: sum(pool[i][1].shape[1] for i in chosen)]
             Ah = np.hstack([pool[i][2] for i in chosen])
             At = np.hstack([pool[i][1] for i in chosen])
